@@ -1,0 +1,1 @@
+//! The dem solver library (work in progress; see the open issue).

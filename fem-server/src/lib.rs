@@ -1,0 +1,1 @@
+//! The fem solver library (work in progress; see the open issue).

@@ -1,0 +1,5 @@
+//! `fem-server`: not implemented yet (see the open issue); refuses to run.
+fn main() {
+    eprintln!("fem-server: not implemented yet");
+    std::process::exit(1);
+}

@@ -1,0 +1,201 @@
+//! `orchestrator`: launches a coupled DEM–FEM run from a scenario file and drives it in lockstep.
+
+mod exit;
+mod launch;
+mod lockstep;
+mod scenario;
+mod signals;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use protocol::{Role, RunId};
+
+use crate::exit::{Exit, RunError};
+use crate::scenario::Scenario;
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Runs coupled DEM–FEM simulations described by a scenario file"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scenario.
+    Run {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+        /// Run folder (default: runs/<scenario name>-<run id>). Must not exist or be empty.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Run id used in shared-memory names (default: generated, unique on this machine).
+        #[arg(long)]
+        run_id: Option<String>,
+        /// No progress bar; only warnings and errors on the terminal.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Validate a scenario: the orchestrator's part, then each participant's (`--check`).
+    Check {
+        /// The scenario file (TOML).
+        scenario: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Cmd::Run {
+            scenario,
+            out,
+            run_id,
+            quiet,
+        } => run(&scenario, out, run_id, quiet),
+        Cmd::Check { scenario } => check(&scenario),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{}", e.message);
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.exit as u8)
+        }
+    }
+}
+
+fn load(path: &Path) -> Result<Scenario, RunError> {
+    Scenario::load(path).map_err(|e| RunError::new(Exit::BadScenario, e.to_string()))
+}
+
+fn run(
+    path: &Path,
+    out: Option<PathBuf>,
+    run_id: Option<String>,
+    quiet: bool,
+) -> Result<(), RunError> {
+    let sc = load(path)?;
+    let run_id = match run_id {
+        Some(r) => RunId::new(&r).map_err(|e| RunError::new(Exit::Internal, e.to_string()))?,
+        None => RunId::generate(),
+    };
+    let out = out.unwrap_or_else(|| {
+        let stem = sc
+            .path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        PathBuf::from("runs").join(format!("{stem}-{run_id}"))
+    });
+    if out.exists()
+        && std::fs::read_dir(&out)
+            .map(|mut d| d.next().is_some())
+            .unwrap_or(true)
+    {
+        return Err(RunError::new(
+            Exit::Internal,
+            format!(
+                "run folder {} exists and is not empty; choose another --out",
+                out.display()
+            ),
+        ));
+    }
+    std::fs::create_dir_all(out.join("logs")).map_err(|e| {
+        RunError::new(
+            Exit::Internal,
+            format!("cannot create {}: {e}", out.display()),
+        )
+    })?;
+    init_logging(&out.join("logs").join("orchestrator.log"), quiet)?;
+    signals::install();
+    tracing::info!(scenario = %sc.path.display(), run = %run_id, out = %out.display(), "starting run");
+    let opts = lockstep::RunOptions {
+        out: out.clone(),
+        run_id,
+        quiet,
+    };
+    let summary = lockstep::run(&sc, &opts)?;
+    let rate = summary.steps as f64 / summary.wall.as_secs_f64().max(1e-9);
+    println!(
+        "finished {} steps of {:e} s ({:e} s simulated) in {:.2} s wall, {:.1} steps/s; outputs in {}",
+        summary.steps,
+        summary.dt,
+        summary.simulated,
+        summary.wall.as_secs_f64(),
+        rate,
+        out.display()
+    );
+    Ok(())
+}
+
+/// Logs to stderr (level from RUST_LOG, default info; warnings only with --quiet) and, in full,
+/// to the run folder's orchestrator.log.
+fn init_logging(file: &Path, quiet: bool) -> Result<(), RunError> {
+    use tracing_subscriber::prelude::*;
+    use tracing_subscriber::{EnvFilter, fmt};
+    let f = std::fs::File::create(file).map_err(|e| {
+        RunError::new(
+            Exit::Internal,
+            format!("cannot create {}: {e}", file.display()),
+        )
+    })?;
+    let term = EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| EnvFilter::new(if quiet { "warn" } else { "info" }));
+    tracing_subscriber::registry()
+        .with(
+            fmt::layer()
+                .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+                .with_writer(std::io::stderr)
+                .with_filter(term),
+        )
+        .with(
+            fmt::layer()
+                .with_ansi(false)
+                .with_writer(std::sync::Mutex::new(f))
+                .with_filter(EnvFilter::new("info")),
+        )
+        .init();
+    Ok(())
+}
+
+/// Validates the orchestrator's part, then runs each participant with `--check`.
+fn check(path: &Path) -> Result<(), RunError> {
+    let sc = load(path)?;
+    let mut failures = Vec::new();
+    for role in Role::ALL {
+        let cmdline = launch::command_line(role, &sc.commands[role.index()], sc.dir())
+            .map_err(|m| RunError::new(Exit::BadScenario, format!("{}: {m}", sc.path.display())))?;
+        let out = std::process::Command::new(&cmdline[0])
+            .args(&cmdline[1..])
+            .arg("--role")
+            .arg(role.as_str())
+            .arg("--config")
+            .arg(&sc.path)
+            .arg("--check")
+            .stdin(std::process::Stdio::null())
+            .output()
+            .map_err(|e| {
+                RunError::new(
+                    Exit::BadScenario,
+                    format!("cannot run the {role} participant '{}': {e}", cmdline[0]),
+                )
+            })?;
+        let text = String::from_utf8_lossy(&out.stderr).trim().to_string();
+        if out.status.success() {
+            println!("{role}: ok");
+        } else {
+            failures.push(format!("{role}: {text}"));
+        }
+    }
+    if failures.is_empty() {
+        println!("{}: ok", sc.path.display());
+        Ok(())
+    } else {
+        Err(RunError::new(Exit::BadScenario, failures.join("\n")))
+    }
+}

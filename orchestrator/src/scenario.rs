@@ -1,0 +1,294 @@
+//! The scenario file: the orchestrator's own tables (`[simulation]`, and the `command` key of
+//! `[dem]` / `[fem]`). The rest of `[dem]`, `[fem]` and `[coupling]` belongs to the participants,
+//! which read it from the same file (they get its path) and validate it themselves.
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A scenario error: file, line and what is wrong.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}{}: {message}", line.map(|l| format!(":{l}")).unwrap_or_default())]
+pub struct ScenarioError {
+    pub file: PathBuf,
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+/// The whole file as the orchestrator sees it. Unknown top-level tables are errors.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    simulation: Simulation,
+    dem: ParticipantTable,
+    fem: ParticipantTable,
+    /// Coupling settings; read by the participants (e.g. interface selection, prism thickness).
+    #[allow(dead_code)]
+    coupling: Option<toml::Table>,
+}
+
+/// `[simulation]`: how long, how fine, which scheme, and the run's limits.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Simulation {
+    /// Number of coupled steps. Exactly one of `steps` and `duration`.
+    steps: Option<Spanned<i64>>,
+    /// Simulated duration (s); the step count is ceil(duration / dt).
+    duration: Option<Spanned<f64>>,
+    /// Fixed time step (s). Default: automatic, `dt_safety` x min(critical steps).
+    dt: Option<Spanned<f64>>,
+    /// Factor on the smaller participant critical step when dt is automatic. Default 0.9.
+    dt_safety: Option<Spanned<f64>>,
+    /// "serial" (default) or "parallel".
+    scheme: Option<Spanned<String>>,
+    /// Longest time one step may take (s) before a participant counts as hung. Default 60.
+    step_timeout: Option<Spanned<f64>>,
+    /// Longest time participant start-up and setup may take (s). Default 600.
+    setup_timeout: Option<Spanned<f64>>,
+    /// Steps between output files (0 = only at the end). Default 0.
+    output_interval: Option<Spanned<i64>>,
+    /// Steps between coupled checkpoints (0 = none). Default 0.
+    checkpoint_interval: Option<Spanned<i64>>,
+}
+
+/// `[dem]` / `[fem]`: the orchestrator reads `command`; everything else is the participant's.
+#[derive(Debug, Deserialize)]
+struct ParticipantTable {
+    command: Option<Spanned<Vec<String>>>,
+    #[serde(flatten)]
+    #[allow(dead_code)]
+    rest: toml::Table,
+}
+
+/// How the number of steps is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Length {
+    Steps(u64),
+    Duration(f64),
+}
+
+/// The validated orchestrator part of a scenario.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Absolute path of the scenario file.
+    pub path: PathBuf,
+    /// The file's text, as read (copied into the run folder).
+    pub text: String,
+    pub length: Length,
+    pub dt: Option<f64>,
+    pub dt_safety: f64,
+    pub scheme: protocol::Scheme,
+    pub step_timeout: f64,
+    pub setup_timeout: f64,
+    pub output_interval: u64,
+    pub checkpoint_interval: u64,
+    /// Participant command lines (DEM, FEM); `None` means the built-in server.
+    pub commands: [Option<Vec<String>>; 2],
+}
+
+impl Scenario {
+    /// Reads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
+        let abs = std::fs::canonicalize(path).map_err(|e| ScenarioError {
+            file: path.to_path_buf(),
+            line: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        let text = std::fs::read_to_string(&abs).map_err(|e| ScenarioError {
+            file: abs.clone(),
+            line: None,
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse(&abs, text)
+    }
+
+    /// Validates scenario text; `path` is used in messages and for relative command paths.
+    pub fn parse(path: &Path, text: String) -> Result<Scenario, ScenarioError> {
+        let err = |line: Option<usize>, message: String| ScenarioError {
+            file: path.to_path_buf(),
+            line,
+            message,
+        };
+        let file: File = toml::from_str(&text).map_err(|e| {
+            let line = e.span().map(|s| line_of(&text, s.start));
+            err(line, e.message().trim().to_string())
+        })?;
+        let at = |span: std::ops::Range<usize>| Some(line_of(&text, span.start));
+        let sim = &file.simulation;
+
+        let positive =
+            |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, ScenarioError> {
+                match v {
+                    None => Ok(default),
+                    Some(s) if s.get_ref().is_finite() && *s.get_ref() > 0.0 => Ok(*s.get_ref()),
+                    Some(s) => Err(err(
+                        at(s.span()),
+                        format!(
+                            "simulation.{key} must be a positive number of seconds, got {}",
+                            s.get_ref()
+                        ),
+                    )),
+                }
+            };
+        let count = |v: &Option<Spanned<i64>>, key: &str| -> Result<u64, ScenarioError> {
+            match v {
+                None => Ok(0),
+                Some(s) if *s.get_ref() >= 0 => Ok(*s.get_ref() as u64),
+                Some(s) => Err(err(
+                    at(s.span()),
+                    format!("simulation.{key} must be >= 0, got {}", s.get_ref()),
+                )),
+            }
+        };
+
+        let length = match (&sim.steps, &sim.duration) {
+            (Some(s), None) if *s.get_ref() > 0 => Length::Steps(*s.get_ref() as u64),
+            (Some(s), None) => {
+                return Err(err(
+                    at(s.span()),
+                    format!(
+                        "simulation.steps must be a positive integer, got {}",
+                        s.get_ref()
+                    ),
+                ));
+            }
+            (None, Some(_)) => Length::Duration(positive(&sim.duration, "duration", 0.0)?),
+            (Some(s), Some(_)) => {
+                return Err(err(
+                    at(s.span()),
+                    "give either simulation.steps or simulation.duration, not both".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(err(
+                    None,
+                    "[simulation] needs `steps` (a count) or `duration` (seconds)".into(),
+                ));
+            }
+        };
+        let dt = match &sim.dt {
+            None => None,
+            Some(_) => Some(positive(&sim.dt, "dt", 0.0)?),
+        };
+        let dt_safety = positive(&sim.dt_safety, "dt_safety", 0.9)?;
+        if let Some(s) = &sim.dt_safety
+            && dt_safety > 1.0
+        {
+            return Err(err(
+                at(s.span()),
+                format!("simulation.dt_safety must be in (0, 1], got {dt_safety}"),
+            ));
+        }
+        let scheme = match &sim.scheme {
+            None => protocol::Scheme::Serial,
+            Some(s) => match s.get_ref().as_str() {
+                "serial" => protocol::Scheme::Serial,
+                "parallel" => protocol::Scheme::Parallel,
+                other => {
+                    return Err(err(
+                        at(s.span()),
+                        format!(
+                            "simulation.scheme must be \"serial\" or \"parallel\", got \"{other}\""
+                        ),
+                    ));
+                }
+            },
+        };
+        let command =
+            |t: &ParticipantTable, role: &str| -> Result<Option<Vec<String>>, ScenarioError> {
+                match &t.command {
+                    None => Ok(None),
+                    Some(c) if c.get_ref().is_empty() || c.get_ref()[0].is_empty() => Err(err(
+                        at(c.span()),
+                        format!("{role}.command must name a program as its first element"),
+                    )),
+                    Some(c) => Ok(Some(c.get_ref().clone())),
+                }
+            };
+        Ok(Scenario {
+            path: path.to_path_buf(),
+            length,
+            dt,
+            dt_safety,
+            scheme,
+            step_timeout: positive(&sim.step_timeout, "step_timeout", 60.0)?,
+            setup_timeout: positive(&sim.setup_timeout, "setup_timeout", 600.0)?,
+            output_interval: count(&sim.output_interval, "output_interval")?,
+            checkpoint_interval: count(&sim.checkpoint_interval, "checkpoint_interval")?,
+            commands: [command(&file.dem, "dem")?, command(&file.fem, "fem")?],
+            text,
+        })
+    }
+
+    /// The folder of the scenario file (relative command paths are resolved against it).
+    pub fn dir(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new("."))
+    }
+}
+
+/// 1-based line number of byte offset `pos` in `text`.
+fn line_of(text: &str, pos: usize) -> usize {
+    text[..pos.min(text.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(t: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(Path::new("/x/s.toml"), t.to_string())
+    }
+
+    const OK: &str = "[simulation]\nsteps = 10\n[dem]\n[fem]\ncommand = [\"a\"]\nmesh = \"m\"\n";
+
+    #[test]
+    fn minimal_scenario_and_defaults() {
+        let s = parse(OK).unwrap();
+        assert_eq!(s.length, Length::Steps(10));
+        assert_eq!(s.dt, None);
+        assert_eq!(s.dt_safety, 0.9);
+        assert_eq!(s.scheme, protocol::Scheme::Serial);
+        assert_eq!(s.commands[1], Some(vec!["a".to_string()]));
+        assert_eq!(s.commands[0], None);
+    }
+
+    #[test]
+    fn unknown_key_names_key_and_line() {
+        let e = parse("[simulation]\nsteps = 10\nstpes = 3\n[dem]\n[fem]\n").unwrap_err();
+        let m = e.to_string();
+        assert!(m.starts_with("/x/s.toml:3: "), "{m}");
+        assert!(m.contains("stpes"), "{m}");
+    }
+
+    #[test]
+    fn wrong_type_names_line() {
+        let e = parse("[simulation]\nsteps = \"ten\"\n[dem]\n[fem]\n").unwrap_err();
+        assert_eq!(e.line, Some(2), "{e}");
+    }
+
+    #[test]
+    fn bad_values_name_key_and_line() {
+        let e = parse("[simulation]\nsteps = 10\ndt = -1.0\n[dem]\n[fem]\n").unwrap_err();
+        assert_eq!(e.line, Some(3));
+        assert!(e.message.contains("simulation.dt"), "{e}");
+        let e = parse("[simulation]\nsteps = 10\nscheme = \"jacobi\"\n[dem]\n[fem]\n").unwrap_err();
+        assert!(e.message.contains("scheme"), "{e}");
+        let e = parse("[simulation]\nsteps = 10\nduration = 1.0\n[dem]\n[fem]\n").unwrap_err();
+        assert!(e.message.contains("not both"), "{e}");
+        let e = parse("[simulation]\n[dem]\n[fem]\n").unwrap_err();
+        assert!(e.message.contains("steps"), "{e}");
+        let e = parse("[simulation]\nsteps = 1\n[dem]\ncommand = []\n[fem]\n").unwrap_err();
+        assert_eq!(e.line, Some(4), "{e}");
+    }
+
+    #[test]
+    fn unknown_table_and_missing_table_are_errors() {
+        assert!(parse(&format!("{OK}[extra]\n")).is_err());
+        assert!(parse("[simulation]\nsteps = 1\n[dem]\n").is_err());
+    }
+}

@@ -1,0 +1,358 @@
+//! The complete participant loop behind a trait, one per role: the solver implements
+//! [`FemSolver`] or [`DemSolver`], and [`run_fem`] / [`run_dem`] do the handshake, the data
+//! exchange in the order PROTOCOL.md prescribes, checkpoints, stop, and failure reporting.
+
+use std::path::PathBuf;
+
+use crate::data::{DemLink, FemLink, Interface};
+use crate::participant::{Announce, Participant};
+use crate::{
+    Command, CommandKind, Error, FLAG_OUTPUT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId,
+    Scheme, Vec3,
+};
+
+/// What Setup tells a participant.
+#[derive(Debug, Clone)]
+pub struct SetupInfo {
+    pub run: RunId,
+    pub scheme: Scheme,
+    /// Index of the first step of this run (0, or the checkpoint's step when resuming).
+    pub first_step: u64,
+    /// Simulated time of the first step (s).
+    pub start_time: f64,
+    /// Checkpoint folder to restore from, if resuming.
+    pub restore_from: Option<PathBuf>,
+}
+
+/// One Step command.
+#[derive(Debug, Clone, Copy)]
+pub struct StepInfo {
+    /// n: the step advances from t_n to t_{n+1}.
+    pub step: u64,
+    /// t_n (s).
+    pub time: f64,
+    /// t_{n+1} - t_n (s).
+    pub dt: f64,
+    /// Write output files for the state after this step.
+    pub output: bool,
+}
+
+/// A solver-side failure, reported to the orchestrator as `Failed{code, message}`.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{message}")]
+pub struct SolverError {
+    pub code: FailCode,
+    pub message: String,
+}
+
+impl SolverError {
+    /// A failure with a code and a message.
+    pub fn new(code: FailCode, message: impl Into<String>) -> SolverError {
+        SolverError {
+            code,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<Error> for SolverError {
+    fn from(e: Error) -> SolverError {
+        SolverError::new(e.fail_code(), e.to_string())
+    }
+}
+
+/// The FEM interface and limits a FEM solver reports at setup.
+#[derive(Debug, Clone)]
+pub struct FemSetup {
+    /// Reference coordinates of the interface nodes (m).
+    pub nodes: Vec<[f64; 3]>,
+    /// Interface triangles, indices into `nodes`, counter-clockwise seen from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// Largest stable step (s), own safety included.
+    pub critical_dt: f64,
+    /// Names of the monitor values [`FemSolver::monitors`] returns.
+    pub monitor_names: Vec<String>,
+}
+
+/// The limits a DEM solver reports at setup.
+#[derive(Debug, Clone)]
+pub struct DemSetup {
+    /// Largest stable step (s), own safety included.
+    pub critical_dt: f64,
+    /// Names of the monitor values [`DemSolver::monitors`] returns.
+    pub monitor_names: Vec<String>,
+}
+
+/// A FEM solver as a participant.
+pub trait FemSolver {
+    /// Builds (or restores) the model and returns its interface.
+    fn setup(&mut self, info: &SetupInfo) -> Result<FemSetup, SolverError>;
+    /// Interface kinematics at the current time level, one entry per interface node. Writes
+    /// straight into shared memory: every entry must be written.
+    fn kinematics(&self, out: &mut [Kinematics]);
+    /// Advances from t_n to t_{n+1}. `forces` (N, on each interface node) replaces the held
+    /// coupling load; `None` (first step of a parallel run) keeps the held one.
+    fn step(&mut self, step: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError>;
+    /// Monitor values after the last step.
+    fn monitors(&self) -> Vec<f64>;
+    /// Writes the complete state after `step` completed steps into `dir`.
+    fn checkpoint(&mut self, step: u64, dir: &std::path::Path) -> Result<(), SolverError>;
+    /// Called on Stop: finish outputs.
+    fn finish(&mut self) -> Result<(), SolverError>;
+}
+
+/// A DEM solver as a participant.
+pub trait DemSolver {
+    /// Builds (or restores) the scene with the FEM interface as FEM particles.
+    fn setup(&mut self, info: &SetupInfo, interface: &Interface) -> Result<DemSetup, SolverError>;
+    /// Advances one step with the FEM particles placed at `kinematics` (x_n, v_n).
+    fn step(&mut self, step: &StepInfo, kinematics: &[Kinematics]) -> Result<(), SolverError>;
+    /// Forces (N) the stones exerted on each interface node during the last step. Writes
+    /// straight into shared memory: every entry must be written.
+    fn forces(&self, out: &mut [Vec3]);
+    /// Monitor values after the last step.
+    fn monitors(&self) -> Vec<f64>;
+    /// Writes the complete state after `step` completed steps into `dir`.
+    fn checkpoint(&mut self, step: u64, dir: &std::path::Path) -> Result<(), SolverError>;
+    /// Called on Stop: finish outputs.
+    fn finish(&mut self) -> Result<(), SolverError>;
+}
+
+/// Why a participant loop ended without a clean Stop.
+#[derive(Debug, thiserror::Error)]
+pub enum DriverError {
+    /// Reported to the orchestrator as Failed; the participant should exit non-zero.
+    #[error("failed at step {step}: {error}")]
+    Failed { step: u64, error: SolverError },
+    /// The transport itself broke (orchestrator gone, shared memory error); nothing could be reported.
+    #[error(transparent)]
+    Transport(#[from] Error),
+}
+
+/// Runs a FEM participant until Stop: connect, Hello, Setup, the steps, checkpoints.
+pub fn run_fem(
+    run: &RunId,
+    announce: &Announce,
+    solver: &mut dyn FemSolver,
+) -> Result<(), DriverError> {
+    let mut p = Participant::connect(run, Role::Fem)?;
+    let mut link = FemLink::new(&p)?;
+    p.hello(announce)?;
+    let mut state = Loop::default();
+    let result = fem_loop(&mut p, &mut link, solver, &mut state);
+    report(&p, state.step, result)
+}
+
+/// Runs a DEM participant until Stop.
+pub fn run_dem(
+    run: &RunId,
+    announce: &Announce,
+    solver: &mut dyn DemSolver,
+) -> Result<(), DriverError> {
+    let mut p = Participant::connect(run, Role::Dem)?;
+    let mut link = DemLink::new(&p)?;
+    p.hello(announce)?;
+    let mut state = Loop::default();
+    let result = dem_loop(&mut p, &mut link, solver, &mut state);
+    report(&p, state.step, result)
+}
+
+#[derive(Default)]
+struct Loop {
+    step: u64,
+    setup: Option<SetupInfo>,
+}
+
+/// Turns the loop's outcome into the final status: Stopped was already sent on success;
+/// a solver error is reported as Failed.
+fn report(p: &Participant, step: u64, r: Result<(), LoopError>) -> Result<(), DriverError> {
+    match r {
+        Ok(()) => Ok(()),
+        Err(LoopError::Solver(error)) => {
+            tracing::error!(step, code = ?error.code, "{}", error.message);
+            p.failed(step, error.code, &error.message)?;
+            Err(DriverError::Failed { step, error })
+        }
+        Err(LoopError::Transport(e)) => {
+            // Still try to tell the orchestrator, unless it is the orchestrator that is gone.
+            if !matches!(e, Error::OrchestratorGone(_)) {
+                let _ = p.failed(step, e.fail_code(), &e.to_string());
+            }
+            Err(DriverError::Transport(e))
+        }
+    }
+}
+
+enum LoopError {
+    Solver(SolverError),
+    Transport(Error),
+}
+
+impl From<SolverError> for LoopError {
+    fn from(e: SolverError) -> Self {
+        LoopError::Solver(e)
+    }
+}
+
+impl From<Error> for LoopError {
+    fn from(e: Error) -> Self {
+        match e {
+            // Data errors are the peer's or our fault in the run, not a broken transport.
+            Error::Ipc { .. } | Error::OrchestratorGone(_) => LoopError::Transport(e),
+            other => LoopError::Solver(other.into()),
+        }
+    }
+}
+
+/// Decodes a Setup command, checking the protocol version.
+fn setup_info(p: &Participant, c: &Command) -> Result<SetupInfo, SolverError> {
+    if c.protocol_version != PROTOCOL_VERSION {
+        return Err(SolverError::new(
+            FailCode::VersionMismatch,
+            format!(
+                "the orchestrator speaks protocol version {}, this {} participant speaks version {}",
+                c.protocol_version,
+                p.role(),
+                PROTOCOL_VERSION
+            ),
+        ));
+    }
+    let scheme = crate::Scheme::from_u32(c.scheme).ok_or_else(|| {
+        SolverError::new(
+            FailCode::Protocol,
+            format!("unknown scheme code {}", c.scheme),
+        )
+    })?;
+    let path = c.path();
+    Ok(SetupInfo {
+        run: p.run().clone(),
+        scheme,
+        first_step: c.step,
+        start_time: c.time,
+        restore_from: (!path.is_empty()).then(|| PathBuf::from(path)),
+    })
+}
+
+fn step_info(c: &Command) -> StepInfo {
+    StepInfo {
+        step: c.step,
+        time: c.time,
+        dt: c.dt,
+        output: c.flags & FLAG_OUTPUT != 0,
+    }
+}
+
+/// The next command, validated against the loop's state (no Step before Setup, no second
+/// Setup, no Checkpoint before Setup).
+enum Next {
+    Setup(Box<Command>),
+    Step(StepInfo),
+    Checkpoint(u64, PathBuf),
+    Stop,
+}
+
+fn next(p: &mut Participant, st: &Loop) -> Result<Next, LoopError> {
+    let c = p.next_command()?;
+    let ready = st.setup.is_some();
+    let protocol = |m: &str| LoopError::Solver(SolverError::new(FailCode::Protocol, m));
+    Ok(match CommandKind::from_u32(c.kind) {
+        Some(CommandKind::Setup) if ready => return Err(protocol("second Setup")),
+        Some(CommandKind::Setup) => Next::Setup(Box::new(c)),
+        Some(CommandKind::Step) if !ready => return Err(protocol("Step before Setup")),
+        Some(CommandKind::Step) => Next::Step(step_info(&c)),
+        Some(CommandKind::Checkpoint) if !ready => return Err(protocol("Checkpoint before Setup")),
+        Some(CommandKind::Checkpoint) => Next::Checkpoint(c.step, PathBuf::from(c.path())),
+        Some(CommandKind::Stop) => Next::Stop,
+        // next_command() has already refused unknown kinds.
+        None => return Err(protocol("unknown command")),
+    })
+}
+
+fn fem_loop(
+    p: &mut Participant,
+    link: &mut FemLink,
+    solver: &mut dyn FemSolver,
+    st: &mut Loop,
+) -> Result<(), LoopError> {
+    loop {
+        match next(p, st)? {
+            Next::Setup(c) => {
+                let info = setup_info(p, &c)?;
+                st.step = info.first_step;
+                let setup = solver.setup(&info)?;
+                link.publish_interface(&setup.nodes, &setup.triangles)?;
+                link.publish_kinematics(info.first_step, info.start_time, |o| {
+                    solver.kinematics(o)
+                })?;
+                p.ready(setup.critical_dt, &setup.monitor_names)?;
+                st.setup = Some(info);
+            }
+            Next::Step(s) => {
+                st.step = s.step;
+                let (scheme, first) = st
+                    .setup
+                    .as_ref()
+                    .map_or((Scheme::Serial, 0), |i| (i.scheme, i.first_step));
+                // Serial: forces of DEM step n. Parallel (Jacobi): forces of DEM step n-1, none
+                // at the first step of the run (the held load is kept).
+                let forces = match scheme {
+                    Scheme::Serial => Some(link.receive_forces(s.step)?),
+                    Scheme::Parallel if s.step > first => Some(link.receive_forces(s.step - 1)?),
+                    Scheme::Parallel => None,
+                };
+                solver.step(&s, forces.as_ref().map(|f| f.data()))?;
+                drop(forces);
+                // The solver writes the kinematics straight into shared memory.
+                link.publish_kinematics(s.step + 1, s.time + s.dt, |o| solver.kinematics(o))?;
+                p.done(s.step, &solver.monitors())?;
+            }
+            Next::Checkpoint(step, dir) => {
+                solver.checkpoint(step, &dir)?;
+                p.done(step, &[])?;
+            }
+            Next::Stop => {
+                solver.finish()?;
+                p.stopped(st.step)?;
+                return Ok(());
+            }
+        }
+    }
+}
+
+fn dem_loop(
+    p: &mut Participant,
+    link: &mut DemLink,
+    solver: &mut dyn DemSolver,
+    st: &mut Loop,
+) -> Result<(), LoopError> {
+    loop {
+        match next(p, st)? {
+            Next::Setup(c) => {
+                let info = setup_info(p, &c)?;
+                st.step = info.first_step;
+                let interface = link.receive_interface()?;
+                let setup = solver.setup(&info, &interface)?;
+                p.ready(setup.critical_dt, &setup.monitor_names)?;
+                st.setup = Some(info);
+            }
+            Next::Step(s) => {
+                st.step = s.step;
+                {
+                    let kin = link.receive_kinematics(s.step)?;
+                    solver.step(&s, kin.data())?;
+                }
+                link.publish_forces(s.step, s.time, |o| solver.forces(o))?;
+                p.done(s.step, &solver.monitors())?;
+            }
+            Next::Checkpoint(step, dir) => {
+                solver.checkpoint(step, &dir)?;
+                p.done(step, &[])?;
+            }
+            Next::Stop => {
+                solver.finish()?;
+                p.stopped(st.step)?;
+                return Ok(());
+            }
+        }
+    }
+}

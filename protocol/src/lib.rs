@@ -1,0 +1,80 @@
+//! The FEM–DEM coupling contract: payload types, service names, the handshake, and the iceoryx2
+//! transport for both sides.
+//!
+//! - [`types`]: the `#[repr(C)]` payloads and headers (byte layouts in `PROTOCOL.md`).
+//! - [`names`]: run ids, run tags and the per-run service names.
+//! - [`participant`]: a solver's side: connect, announce, wait for commands, report.
+//! - [`data`]: the per-step arrays between the solvers (interface, forces, kinematics).
+//! - [`driver`]: the whole participant loop for a FEM or a DEM solver behind a trait.
+//! - [`coordinator`]: the orchestrator's side: create services, broadcast commands, gather
+//!   statuses, watch peers.
+//!
+//! `PROTOCOL.md` beside this crate is the language-neutral specification.
+
+pub mod coordinator;
+pub mod data;
+pub mod driver;
+pub mod names;
+pub mod participant;
+pub mod types;
+
+mod error;
+mod transport;
+
+pub use error::{Error, FailCode};
+pub use names::RunId;
+pub use types::*;
+
+/// Version of the protocol this crate implements; announced in Hello and Setup, checked at setup.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// The two solver roles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Role {
+    Dem = 1,
+    Fem = 2,
+}
+
+impl Role {
+    /// Both roles, DEM first.
+    pub const ALL: [Role; 2] = [Role::Dem, Role::Fem];
+
+    /// The lower-case name used in service names and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Dem => "dem",
+            Role::Fem => "fem",
+        }
+    }
+
+    /// Decodes a wire value.
+    pub fn from_u32(v: u32) -> Option<Role> {
+        match v {
+            1 => Some(Role::Dem),
+            2 => Some(Role::Fem),
+            _ => None,
+        }
+    }
+
+    /// Index 0 for DEM, 1 for FEM (for per-role arrays).
+    pub fn index(self) -> usize {
+        self as usize - 1
+    }
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Role {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "dem" => Ok(Role::Dem),
+            "fem" => Ok(Role::Fem),
+            other => Err(format!("unknown role '{other}' (expected 'dem' or 'fem')")),
+        }
+    }
+}

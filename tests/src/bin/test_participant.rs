@@ -1,0 +1,448 @@
+//! TEST-ONLY participant. It speaks the real protocol but computes no physics: it exchanges
+//! arrays with known content (see `e2e_tests::test_kinematics` / `test_force`), checks every
+//! value it receives, logs the begin and end of each step with a monotonic clock (so tests can
+//! prove the order of the schemes), and can inject faults on request from its scenario table:
+//!
+//! ```toml
+//! [dem]   # or [fem]
+//! command = ["path/to/test-participant"]
+//! nodes = 10          # interface nodes (FEM side; the DEM gets them from the FEM)
+//! work_us = 0         # pretend to compute for this long per step
+//! crash_at = 5        # abort() at this step (SIGABRT)
+//! exit_at = 5         # exit(0) at this step, without telling anybody
+//! hang_at = 5         # sleep forever at this step
+//! fail_at = 5         # report Failed at this step
+//! wrong_tag_at = 5    # publish this step's data tagged with step + 1
+//! nan_at = 5          # publish a NaN at this step
+//! announce_version = 999  # announce another protocol version in Hello
+//! critical_dt = 1e-3  # reported critical step (default: unlimited)
+//! verify = true       # fill and check array contents (false: bare handshake, for benchmarks)
+//! constant_force = [0.0, 0.0, -10.0]  # DEM: push every FEM node with this force, log kinematics.csv
+//! ```
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use clap::Parser;
+use e2e_tests::{monotonic_ns, reference_node, test_force, test_kinematics};
+use protocol::driver::{
+    self, DemSetup, DemSolver, FemSetup, FemSolver, SetupInfo, SolverError, StepInfo,
+};
+use protocol::participant::Announce;
+use protocol::{FailCode, Kinematics, Role, RunId, Scheme, Vec3};
+
+#[derive(Parser)]
+struct Args {
+    #[arg(long)]
+    run: Option<String>,
+    #[arg(long)]
+    role: Role,
+    #[arg(long)]
+    config: PathBuf,
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[arg(long)]
+    check: bool,
+}
+
+#[derive(Debug, Default, Clone, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Table {
+    #[allow(dead_code)]
+    command: Option<Vec<String>>,
+    nodes: Option<usize>,
+    work_us: Option<u64>,
+    crash_at: Option<u64>,
+    exit_at: Option<u64>,
+    hang_at: Option<u64>,
+    fail_at: Option<u64>,
+    wrong_tag_at: Option<u64>,
+    nan_at: Option<u64>,
+    announce_version: Option<u32>,
+    critical_dt: Option<f64>,
+    /// Fill and check the arrays (default true); false measures the bare handshake.
+    verify: Option<bool>,
+    /// DEM only: instead of the test pattern, apply this force (N) to every interface node at
+    /// every step, and record the received kinematics in `kinematics.csv` (a load source for
+    /// testing real FEM participants).
+    constant_force: Option<[f64; 3]>,
+}
+
+#[derive(serde::Deserialize)]
+struct File {
+    dem: Option<Table>,
+    fem: Option<Table>,
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("test-participant: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let text = std::fs::read_to_string(&args.config)
+        .with_context(|| format!("reading {}", args.config.display()))?;
+    let file: File =
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", args.config.display()))?;
+    let table = match args.role {
+        Role::Dem => file.dem,
+        Role::Fem => file.fem,
+    }
+    .unwrap_or_default();
+    if table.nodes == Some(0) {
+        bail!(
+            "{}: [{}] nodes must be at least 1",
+            args.config.display(),
+            args.role
+        );
+    }
+    if args.check {
+        return Ok(());
+    }
+    let run = RunId::new(args.run.as_deref().context("--run is required")?)?;
+    let out = args.out.context("--out is required")?;
+    std::fs::create_dir_all(&out)?;
+    std::fs::write(out.join("pid"), std::process::id().to_string())?;
+    let mut announce = Announce::new("test-participant", env!("CARGO_PKG_VERSION"));
+    if let Some(v) = table.announce_version {
+        announce.protocol_version = v;
+    }
+    let log = std::fs::File::create(out.join("order.log"))?;
+    let mut t = Test {
+        table,
+        log,
+        out,
+        step: 0,
+        nodes: 0,
+        checksum: 0.0,
+        scheme: Scheme::Serial,
+        first: 0,
+        level: 0,
+    };
+    let r = match args.role {
+        Role::Dem if t.table.wrong_tag_at.is_some() => {
+            return dem_with_wrong_tag(&run, &announce, &mut t);
+        }
+        Role::Dem => driver::run_dem(&run, &announce, &mut t),
+        Role::Fem => driver::run_fem(&run, &announce, &mut t),
+    };
+    r.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// A DEM that drives the low-level API itself (as a foreign participant would) so that it can
+/// tag its forces of step `wrong_tag_at` with the next step; content matches the wrong tag,
+/// so only the receiver's header check can catch it.
+fn dem_with_wrong_tag(run: &RunId, announce: &Announce, t: &mut Test) -> anyhow::Result<()> {
+    use protocol::participant::Participant;
+    use protocol::{CommandKind, FLAG_OUTPUT};
+    let mut p = Participant::connect(run, Role::Dem)?;
+    let mut link = protocol::data::DemLink::new(&p)?;
+    p.hello(announce)?;
+    loop {
+        let c = p.next_command()?;
+        match CommandKind::from_u32(c.kind) {
+            Some(CommandKind::Setup) => {
+                let iface = link.receive_interface()?;
+                t.nodes = iface.nodes.len();
+                p.ready(f64::INFINITY, &["checksum".to_string()])?;
+            }
+            Some(CommandKind::Step) => {
+                let s = StepInfo {
+                    step: c.step,
+                    time: c.time,
+                    dt: c.dt,
+                    output: c.flags & FLAG_OUTPUT != 0,
+                };
+                drop(link.receive_kinematics(s.step)?);
+                let tag = if t.table.wrong_tag_at == Some(s.step) {
+                    s.step + 1
+                } else {
+                    s.step
+                };
+                link.publish_forces(tag, s.time, |o| {
+                    for (i, v) in o.iter_mut().enumerate() {
+                        v.v = test_force(tag, i);
+                    }
+                })?;
+                p.done(s.step, &[0.0])?;
+            }
+            Some(CommandKind::Checkpoint) => p.done(c.step, &[])?,
+            _ => {
+                p.stopped(c.step)?;
+                return Ok(());
+            }
+        }
+    }
+}
+
+struct Test {
+    table: Table,
+    log: std::fs::File,
+    out: PathBuf,
+    step: u64,
+    nodes: usize,
+    checksum: f64,
+    scheme: Scheme,
+    first: u64,
+    /// Time level of the FEM state: the first step at setup, n + 1 after step n.
+    level: u64,
+}
+
+impl Test {
+    fn begin(&mut self, s: &StepInfo) -> Result<(), SolverError> {
+        self.step = s.step;
+        let _ = writeln!(self.log, "begin {} {}", s.step, monotonic_ns());
+        let at = |x: Option<u64>| x == Some(s.step);
+        if at(self.table.crash_at) {
+            std::process::abort();
+        }
+        if at(self.table.exit_at) {
+            std::process::exit(0);
+        }
+        if at(self.table.hang_at) {
+            loop {
+                std::thread::sleep(std::time::Duration::from_secs(3600));
+            }
+        }
+        if at(self.table.fail_at) {
+            return Err(SolverError::new(
+                FailCode::Solver,
+                format!("injected failure at step {}", s.step),
+            ));
+        }
+        if let Some(us) = self.table.work_us {
+            std::thread::sleep(std::time::Duration::from_micros(us));
+        }
+        Ok(())
+    }
+
+    fn end(&mut self, s: &StepInfo) {
+        let _ = writeln!(self.log, "end {} {}", s.step, monotonic_ns());
+    }
+
+    fn verify(&self) -> bool {
+        self.table.verify.unwrap_or(true)
+    }
+
+    fn poison(&self) -> bool {
+        self.table.nan_at == Some(self.step)
+    }
+
+    fn mismatch(
+        what: &str,
+        step: u64,
+        i: usize,
+        got: impl std::fmt::Debug,
+        want: impl std::fmt::Debug,
+    ) -> SolverError {
+        SolverError::new(
+            FailCode::Solver,
+            format!(
+                "{what} content mismatch at step {step}, node {i}: got {got:?}, expected {want:?}"
+            ),
+        )
+    }
+
+    fn checkpoint_file(&self, dir: &Path, role: &str, step: u64) -> Result<(), SolverError> {
+        std::fs::write(
+            dir.join(format!("{role}.ckpt")),
+            format!("{step} {}", self.checksum),
+        )
+        .map_err(|e| {
+            SolverError::new(
+                FailCode::Io,
+                format!("cannot write checkpoint in {}: {e}", dir.display()),
+            )
+        })
+    }
+}
+
+impl FemSolver for Test {
+    fn setup(&mut self, info: &SetupInfo) -> Result<FemSetup, SolverError> {
+        self.nodes = self.table.nodes.unwrap_or(10);
+        self.step = info.first_step;
+        self.scheme = info.scheme;
+        self.first = info.first_step;
+        self.level = info.first_step;
+        let nodes: Vec<[f64; 3]> = (0..self.nodes).map(reference_node).collect();
+        let triangles = (0..self.nodes.saturating_sub(2))
+            .map(|i| [i as u32, i as u32 + 1, i as u32 + 2])
+            .collect();
+        Ok(FemSetup {
+            nodes,
+            triangles,
+            critical_dt: self.table.critical_dt.unwrap_or(f64::INFINITY),
+            monitor_names: vec!["checksum".into(), "step".into()],
+        })
+    }
+
+    fn kinematics(&self, out: &mut [Kinematics]) {
+        // After step n the FEM is at time level n + 1 (at setup: first).
+        let k = self.level;
+        if !self.verify() {
+            return;
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            let (x, v) = test_kinematics(k, i);
+            o.position = x;
+            o.velocity = v;
+        }
+        if self.poison() {
+            out[0].position[0] = f64::NAN;
+        }
+    }
+
+    fn step(&mut self, s: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError> {
+        self.begin(s)?;
+        let expect_from = match self.scheme {
+            Scheme::Serial => Some(s.step),
+            Scheme::Parallel if s.step > self.first => Some(s.step - 1),
+            Scheme::Parallel => None,
+        };
+        match (forces, expect_from) {
+            (Some(_), Some(_)) if !self.verify() => {}
+            (Some(f), Some(n)) => {
+                for (i, v) in f.iter().enumerate() {
+                    let want = test_force(n, i);
+                    if v.v != want {
+                        return Err(Self::mismatch("forces", s.step, i, v.v, want));
+                    }
+                    self.checksum += v.v[0] + v.v[1] + v.v[2];
+                }
+            }
+            (None, None) => {}
+            (got, want) => {
+                return Err(SolverError::new(
+                    FailCode::Protocol,
+                    format!(
+                        "step {}: forces present = {}, expected from step {want:?}",
+                        s.step,
+                        got.is_some()
+                    ),
+                ));
+            }
+        }
+        self.checksum += 1.0;
+        self.level = s.step + 1;
+        self.end(s);
+        Ok(())
+    }
+
+    fn monitors(&self) -> Vec<f64> {
+        vec![self.checksum, self.step as f64]
+    }
+
+    fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
+        self.checkpoint_file(dir, "fem", step)
+    }
+
+    fn finish(&mut self) -> Result<(), SolverError> {
+        std::fs::write(self.out.join("finished"), "ok")
+            .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
+    }
+}
+
+impl DemSolver for Test {
+    fn setup(
+        &mut self,
+        info: &SetupInfo,
+        interface: &protocol::data::Interface,
+    ) -> Result<DemSetup, SolverError> {
+        self.nodes = interface.nodes.len();
+        self.step = info.first_step;
+        for (i, n) in interface.nodes.iter().enumerate() {
+            if *n != reference_node(i) {
+                return Err(Self::mismatch("interface", 0, i, n, reference_node(i)));
+            }
+        }
+        let ok_tris = interface
+            .triangles
+            .iter()
+            .enumerate()
+            .all(|(i, t)| *t == [i as u32, i as u32 + 1, i as u32 + 2]);
+        if !ok_tris || interface.triangles.len() != self.nodes.saturating_sub(2) {
+            return Err(SolverError::new(
+                FailCode::Setup,
+                "interface triangles differ from the test pattern",
+            ));
+        }
+        Ok(DemSetup {
+            critical_dt: self.table.critical_dt.unwrap_or(f64::INFINITY),
+            monitor_names: vec!["checksum".into()],
+        })
+    }
+
+    fn step(&mut self, s: &StepInfo, kinematics: &[Kinematics]) -> Result<(), SolverError> {
+        self.begin(s)?;
+        if self.table.constant_force.is_some() {
+            // A load source for a real FEM: record what it does, check nothing but the protocol's checks.
+            let mut line = format!("{},{}", s.step, s.time);
+            for k in kinematics {
+                for v in k.position.iter().chain(&k.velocity) {
+                    line.push_str(&format!(",{v:?}"));
+                }
+            }
+            let path = self.out.join("kinematics.csv");
+            let mut f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+                .map_err(|e| SolverError::new(FailCode::Io, format!("{}: {e}", path.display())))?;
+            let _ = writeln!(f, "{line}");
+            self.end(s);
+            return Ok(());
+        }
+        for (i, k) in kinematics
+            .iter()
+            .enumerate()
+            .take(if self.verify() { usize::MAX } else { 0 })
+        {
+            let (x, v) = test_kinematics(s.step, i);
+            if k.position != x || k.velocity != v {
+                return Err(Self::mismatch(
+                    "kinematics",
+                    s.step,
+                    i,
+                    (k.position, k.velocity),
+                    (x, v),
+                ));
+            }
+            self.checksum += x[0] + v[2];
+        }
+        self.end(s);
+        Ok(())
+    }
+
+    fn forces(&self, out: &mut [Vec3]) {
+        if let Some(f) = self.table.constant_force {
+            out.iter_mut().for_each(|o| o.v = f);
+            return;
+        }
+        if !self.verify() {
+            return;
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            o.v = test_force(self.step, i);
+        }
+        if self.poison() {
+            out[0].v[1] = f64::NAN;
+        }
+    }
+
+    fn monitors(&self) -> Vec<f64> {
+        vec![self.checksum]
+    }
+
+    fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
+        self.checkpoint_file(dir, "dem", step)
+    }
+
+    fn finish(&mut self) -> Result<(), SolverError> {
+        std::fs::write(self.out.join("finished"), "ok")
+            .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
+    }
+}

@@ -1,0 +1,226 @@
+//! Harness for end-to-end tests: writes a scenario, runs the real `orchestrator` binary with the
+//! test participants, and checks that nothing is left behind.
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The folder holding the workspace's binaries (`target/release` for `cargo test --release`).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    // target/<profile>/deps/<test>-<hash>
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target dir")
+        .to_path_buf()
+}
+
+/// Path of a workspace binary; panics with the build command if it is missing.
+pub fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(
+        p.exists(),
+        "{} is missing: build the workspace binaries first (scripts/test does: cargo build --release --workspace --bins)",
+        p.display()
+    );
+    p
+}
+
+pub fn test_participant() -> &'static str {
+    env!("CARGO_BIN_EXE_test-participant")
+}
+
+/// A scenario with the test participant in both seats. `sim` is extra `[simulation]` lines,
+/// `dem` and `fem` extra lines of the participant tables.
+pub fn scenario(sim: &str, dem: &str, fem: &str) -> String {
+    let tp = test_participant();
+    format!(
+        "[simulation]\n{sim}\n\n[dem]\ncommand = [\"{tp}\"]\n{dem}\n\n[fem]\ncommand = [\"{tp}\"]\n{fem}\n"
+    )
+}
+
+/// A finished orchestrator run.
+pub struct Run {
+    pub _dir: tempfile::TempDir,
+    pub out: PathBuf,
+    pub run_id: String,
+    pub code: Option<i32>,
+    pub stdout: String,
+    pub stderr: String,
+    pub elapsed: Duration,
+}
+
+/// A run in progress.
+pub struct Running {
+    pub dir: tempfile::TempDir,
+    pub out: PathBuf,
+    pub run_id: String,
+    pub child: Child,
+    pub start: Instant,
+}
+
+fn unique_id(tag: &str) -> String {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static N: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t-{tag}-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    )
+}
+
+/// Starts `orchestrator run` on the scenario text.
+pub fn start(tag: &str, text: &str) -> Running {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sc = dir.path().join("scenario.toml");
+    std::fs::write(&sc, text).expect("write scenario");
+    let out = dir.path().join("out");
+    let run_id = unique_id(tag);
+    let child = Command::new(bin("orchestrator"))
+        .args(["run", "--quiet", "--run-id", &run_id, "--out"])
+        .arg(&out)
+        .arg(&sc)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start orchestrator");
+    Running {
+        dir,
+        out,
+        run_id,
+        child,
+        start: Instant::now(),
+    }
+}
+
+impl Running {
+    /// Waits for the orchestrator to exit (at most `limit`, then it is killed and the test fails).
+    pub fn wait(mut self, limit: Duration) -> Run {
+        while self.start.elapsed() < limit {
+            if self.child.try_wait().expect("try_wait").is_some() {
+                let elapsed = self.start.elapsed();
+                let o = self.child.wait_with_output().expect("output");
+                return finished(self.dir, self.out, self.run_id, o, elapsed);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let o = self.child.wait_with_output().expect("output");
+        panic!(
+            "orchestrator did not finish within {limit:?}; stderr:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+
+    /// Waits until `file` (relative to the run folder) has at least `lines` lines.
+    pub fn wait_for_lines(&self, file: &str, lines: usize, limit: Duration) {
+        let p = self.out.join(file);
+        let t = Instant::now();
+        while t.elapsed() < limit {
+            if std::fs::read_to_string(&p)
+                .map(|s| s.lines().count())
+                .unwrap_or(0)
+                >= lines
+            {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        panic!(
+            "{} did not reach {lines} lines within {limit:?}",
+            p.display()
+        );
+    }
+}
+
+fn finished(
+    dir: tempfile::TempDir,
+    out: PathBuf,
+    run_id: String,
+    o: Output,
+    elapsed: Duration,
+) -> Run {
+    Run {
+        _dir: dir,
+        out,
+        run_id,
+        code: o.status.code(),
+        stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
+        elapsed,
+    }
+}
+
+/// Runs a scenario to its end (at most 60 s).
+pub fn run(tag: &str, text: &str) -> Run {
+    start(tag, text).wait(Duration::from_secs(60))
+}
+
+impl Run {
+    /// Asserts the exit code, showing stderr on failure.
+    pub fn assert_code(&self, code: i32) {
+        assert_eq!(self.code, Some(code), "exit code; stderr:\n{}", self.stderr);
+    }
+
+    /// Asserts that stderr contains every fragment.
+    pub fn assert_message(&self, fragments: &[&str]) {
+        for f in fragments {
+            assert!(
+                self.stderr.contains(f),
+                "stderr lacks {f:?}:\n{}",
+                self.stderr
+            );
+        }
+    }
+
+    /// Reads a participant's pid file.
+    pub fn pid(&self, role: &str) -> Option<i32> {
+        std::fs::read_to_string(self.out.join(role).join("pid"))
+            .ok()
+            .and_then(|s| s.trim().parse().ok())
+    }
+
+    /// Begin/end times of each step from a participant's order log: (step, begin_ns, end_ns).
+    pub fn order(&self, role: &str) -> Vec<(u64, u64, u64)> {
+        let text =
+            std::fs::read_to_string(self.out.join(role).join("order.log")).expect("order.log");
+        let mut v: Vec<(u64, u64, u64)> = Vec::new();
+        for l in text.lines() {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            let (step, t): (u64, u64) = (f[1].parse().unwrap(), f[2].parse().unwrap());
+            match f[0] {
+                "begin" => v.push((step, t, 0)),
+                "end" => {
+                    let last = v.last_mut().expect("end without begin");
+                    assert_eq!(last.0, step);
+                    last.2 = t;
+                }
+                _ => panic!("bad line {l}"),
+            }
+        }
+        v
+    }
+
+    /// Asserts that no participant process, iceoryx2 node or service of this run is left.
+    pub fn assert_clean(&self) {
+        for role in ["dem", "fem"] {
+            if let Some(pid) = self.pid(role) {
+                // SAFETY: signal 0 only checks existence.
+                let alive = unsafe { libc::kill(pid, 0) } == 0;
+                assert!(!alive, "{role} participant (pid {pid}) is still running");
+            }
+        }
+        let run = protocol::RunId::new(&self.run_id).unwrap();
+        let services = protocol::coordinator::services_of_run(&run).expect("list services");
+        assert!(services.is_empty(), "services left behind: {services:?}");
+        let nodes = protocol::coordinator::nodes_of_run(&run).expect("list nodes");
+        assert!(nodes.is_empty(), "iceoryx2 nodes left behind: {nodes:?}");
+    }
+
+    pub fn read(&self, file: &str) -> String {
+        std::fs::read_to_string(self.out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
+    }
+}
