@@ -1,5 +1,136 @@
-//! `fem-server`: not implemented yet (see the open issue); refuses to run.
-fn main() {
-    eprintln!("fem-server: not implemented yet");
-    std::process::exit(1);
+//! `fem-server`: the explicit FEM solver's command line.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(
+    name = "fem-server",
+    version,
+    about = "Explicit FEM (linear tetrahedra) for the FEM-DEM co-simulation"
+)]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Participant mode, as the orchestrator starts it (protocol/PROTOCOL.md §1).
+    #[command(flatten)]
+    participant: protocol::cli::ParticipantArgs,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the FEM alone: the scenario's `[fem]` and `[run]` tables.
+    Solve {
+        /// Scenario TOML file.
+        config: PathBuf,
+        /// Output folder (VTU/PVD, CSV history, checkpoints).
+        #[arg(long)]
+        out: PathBuf,
+        /// Resume from this checkpoint (written by an earlier `solve` of the same scenario).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Build the model and print mesh size, mass and critical step as JSON.
+    Info {
+        /// Scenario TOML file.
+        config: PathBuf,
+    },
+}
+
+fn main() -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let Some(command) = cli.command else {
+        return participant(&cli.participant);
+    };
+    match command {
+        Command::Solve {
+            config,
+            out,
+            resume,
+            quiet,
+        } => {
+            let scenario = fem::Scenario::load(&config)?;
+            let bar = indicatif::ProgressBar::new(0);
+            if quiet {
+                bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+            }
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}",
+                )
+                .context("progress bar template")?,
+            );
+            let summary =
+                fem::standalone::run(&scenario, &out, resume.as_deref(), &mut |done, total| {
+                    bar.set_length(total);
+                    bar.set_position(done);
+                })
+                .with_context(|| format!("solve {}", config.display()))?;
+            bar.finish_and_clear();
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+        }
+        Command::Info { config } => {
+            let scenario = fem::Scenario::load(&config)?;
+            let model = fem::Model::from_config(scenario.fem()?, &scenario.base_dir)?;
+            let info = serde_json::json!({
+                "nodes": model.mesh().n_nodes(),
+                "tets": model.mesh().n_tets(),
+                "volume_m3": model.mesh().volume(),
+                "mass_kg": model.total_mass(),
+                "interface_nodes": model.interface().len(),
+                "interface_triangles": model.interface().triangles.len(),
+                "critical_dt_s": model.critical_dt(),
+                "stability_limit_s": model.stability_limit_raw(),
+                "min_height_m": model.min_height(),
+                "parts": model.mesh().part_names(),
+            });
+            println!("{}", serde_json::to_string_pretty(&info)?);
+        }
+    }
+    Ok(())
+}
+
+/// Participant mode: `--run ID --role fem --config SCENARIO --out DIR`, or `--check`.
+fn participant(args: &protocol::cli::ParticipantArgs) -> anyhow::Result<()> {
+    use protocol::cli::Mode;
+    if !args.given() {
+        anyhow::bail!(
+            "give a subcommand (see --help), or the participant arguments --run/--role/--config/--out"
+        );
+    }
+    match args.mode(protocol::Role::Fem).map_err(anyhow::Error::msg)? {
+        Mode::Check { config } => {
+            let scenario = fem::Scenario::load(&config)?;
+            let model = fem::Model::from_config(scenario.fem()?, &scenario.base_dir)?;
+            eprintln!(
+                "{}: [fem] ok: {} nodes, {} tets, {} interface nodes, critical dt {:e} s",
+                config.display(),
+                model.mesh().n_nodes(),
+                model.mesh().n_tets(),
+                model.interface().len(),
+                model.critical_dt()
+            );
+            Ok(())
+        }
+        Mode::Run { run, config, out } => {
+            let announce =
+                protocol::participant::Announce::new("fem-server", env!("CARGO_PKG_VERSION"));
+            let mut solver = fem::server::FemParticipant::new(&config, &out);
+            protocol::driver::run_fem(&run, &announce, &mut solver)
+                .map_err(|e| anyhow::anyhow!("{e}"))
+        }
+    }
 }

@@ -5,7 +5,6 @@
 //! run in order), with stdout and stderr in `logs/<role>.log`, and with the parent-death signal
 //! set to SIGKILL (so it cannot outlive an orchestrator that was killed).
 
-use std::fs::File;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -63,9 +62,15 @@ impl Participant {
         scenario: &Path,
         out: &Path,
         log: &Path,
+        append_log: bool,
     ) -> Result<Participant, String> {
-        let log_file =
-            File::create(log).map_err(|e| format!("cannot create {}: {e}", log.display()))?;
+        let log_file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append_log)
+            .truncate(!append_log)
+            .open(log)
+            .map_err(|e| format!("cannot create {}: {e}", log.display()))?;
         let log_err = log_file
             .try_clone()
             .map_err(|e| format!("cannot open {}: {e}", log.display()))?;

@@ -13,15 +13,18 @@ use protocol::{
 
 use crate::exit::{Exit, RunError};
 use crate::launch::{self, Participant};
+use crate::resume::{self, CheckpointMeta, Resume};
 use crate::scenario::{Length, Scenario};
 use crate::signals;
 
 /// Where and how to run.
 pub struct RunOptions {
-    /// The run folder (created; must not exist or be empty).
+    /// The run folder (created for a new run; the existing one when resuming).
     pub out: PathBuf,
     pub run_id: RunId,
     pub quiet: bool,
+    /// Continue from this checkpoint instead of starting at step 0.
+    pub resume: Option<Resume>,
 }
 
 /// What a finished run reports.
@@ -39,6 +42,8 @@ struct Procs {
     interrupted: bool,
     /// Once Stop is sent, a further Ctrl-C no longer cuts the orderly shutdown short.
     stopping: bool,
+    /// Each participant's log file.
+    logs: [PathBuf; 2],
 }
 
 impl Procs {
@@ -61,8 +66,15 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
         std::fs::create_dir_all(out.join(d))
             .map_err(|e| io(&format!("cannot create {}", out.join(d).display()), e))?;
     }
-    std::fs::write(out.join("scenario.toml"), &sc.text)
-        .map_err(|e| io("cannot copy the scenario", e))?;
+    if opts.resume.is_none() {
+        std::fs::write(out.join("scenario.toml"), &sc.text)
+            .map_err(|e| io("cannot copy the scenario", e))?;
+        let record = toml::to_string(&resume::RunRecord {
+            scenario: sc.path.clone(),
+        })
+        .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
+        std::fs::write(out.join("run.toml"), record).map_err(|e| io("cannot write run.toml", e))?;
+    }
     std::fs::write(out.join("run-id"), opts.run_id.as_str())
         .map_err(|e| io("cannot write run-id", e))?;
 
@@ -83,6 +95,7 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
         p: Vec::new(),
         interrupted: false,
         stopping: false,
+        logs: Role::ALL.map(|r| launch::log_path(out, r)),
     };
     let mut result = (|| {
         for role in Role::ALL {
@@ -93,6 +106,7 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
                 &sc.path,
                 &out.join(role.as_str()),
                 &launch::log_path(out, role),
+                opts.resume.is_some(),
             )
             .map_err(|m| RunError::new(Exit::BadScenario, m))?;
             tracing::info!(%role, pid = p.pid(), program = %p.program, "started participant");
@@ -131,7 +145,28 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
     drop(procs);
     coord.cleanup_dead_nodes();
     drop(coord);
+    // Plots of whatever was computed, also after a failure (they are derived outputs).
+    let csv = out.join("monitors.csv");
+    if csv.exists() && !sc.plots.is_empty() {
+        let specs: Vec<_> = sc.plots.iter().map(|(p, _)| p.clone()).collect();
+        match crate::plots::write_plots(&csv, &specs, out) {
+            Ok(files) => tracing::info!(count = files.len(), "plots written"),
+            Err(m) => tracing::warn!("plots not written: {m}"),
+        }
+    }
     result
+}
+
+/// The last `n` lines of a participant's log, as a suffix for an error message (what a crashed
+/// participant printed is usually the explanation).
+fn log_tail(log: &Path, n: usize) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    if lines.is_empty() {
+        return String::new();
+    }
+    let tail = lines[lines.len().saturating_sub(n)..].join("\n  ");
+    format!("; last lines of {}:\n  {tail}", log.display())
 }
 
 fn cmd(kind: CommandKind) -> Command {
@@ -156,7 +191,10 @@ fn wait_error(e: WaitError, procs: &Procs, phase: &str) -> RunError {
         ),
         WaitError::Died { role, reason } => RunError::new(
             Exit::ParticipantDied,
-            format!("{role} participant {reason} {phase}"),
+            format!(
+                "{role} participant {reason} {phase}{}",
+                log_tail(&procs.logs[role.index()], 6)
+            ),
         ),
         WaitError::Transport(e) => {
             RunError::new(Exit::Internal, format!("shared memory error {phase}: {e}"))
@@ -244,6 +282,14 @@ fn drive(
     let mut setup = cmd(CommandKind::Setup);
     setup.protocol_version = PROTOCOL_VERSION;
     setup.scheme = sc.scheme as u32;
+    if let Some(r) = &opts.resume {
+        setup.step = r.step;
+        setup.time = r.time;
+        setup
+            .set_path(&r.dir.to_string_lossy())
+            .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
+    }
+    let first = opts.resume.as_ref().map_or(0, |r| r.step);
     let mut critical = [f64::INFINITY; 2];
     let mut monitor_names: [Vec<String>; 2] = Default::default();
     for role in [Role::Fem, Role::Dem] {
@@ -263,7 +309,7 @@ fn drive(
         tracing::info!(%role, critical_dt = r[0].status.critical_dt, "participant ready");
     }
 
-    let dt = choose_dt(sc, critical)?;
+    let dt = choose_dt(sc, opts.resume.as_ref().map(|r| r.dt), critical)?;
     let steps = match sc.length {
         Length::Steps(n) => n,
         Length::Duration(d) => (d / dt).ceil().max(1.0) as u64,
@@ -272,14 +318,31 @@ fn drive(
 
     let mut header: Vec<&str> = vec!["step", "time"];
     header.extend(monitor_names.iter().flatten().map(String::as_str));
+    let columns: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    for (plot, line) in &sc.plots {
+        plot.check(&columns).map_err(|m| {
+            RunError::new(
+                Exit::BadScenario,
+                format!("{}:{line}: {m}", sc.path.display()),
+            )
+        })?;
+    }
     let csv_path = opts.out.join("monitors.csv");
-    let mut csv = CsvSeries::create(&csv_path, &header)
-        .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
+    let mut csv = match first {
+        0 => CsvSeries::create(&csv_path, &header),
+        _ => {
+            // Drop the rows the interrupted run wrote after its checkpoint, then append.
+            truncate_rows(&csv_path, first).map_err(|e| RunError::new(Exit::Internal, e))?;
+            CsvSeries::append(&csv_path, &header)
+        }
+    }
+    .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
 
     let bar = if opts.quiet {
         indicatif::ProgressBar::hidden()
     } else {
         let b = indicatif::ProgressBar::new(steps);
+        b.set_position(first);
         b.set_style(
             indicatif::ProgressStyle::with_template(
                 "{elapsed_precise} [{bar:40}] {pos}/{len} steps, {per_sec}, ETA {eta}",
@@ -291,8 +354,8 @@ fn drive(
 
     let start = Instant::now();
     let mut row = Vec::with_capacity(header.len());
-    let mut done_steps = 0;
-    for n in 0..steps {
+    let mut done_steps = first;
+    for n in first..steps {
         if signals::interrupted() {
             procs.interrupted = true;
             break;
@@ -347,11 +410,36 @@ fn drive(
         done_steps = n + 1;
         bar.set_position(done_steps);
 
-        if sc.checkpoint_interval > 0 && done_steps % sc.checkpoint_interval == 0 && !last {
-            checkpoint(coord, procs, &opts.out, done_steps, step_timeout)?;
+        if sc.checkpoint_interval > 0 && done_steps.is_multiple_of(sc.checkpoint_interval) && !last
+        {
+            checkpoint(
+                coord,
+                procs,
+                &opts.out,
+                done_steps,
+                dt,
+                sc.scheme,
+                step_timeout,
+            )?;
         }
     }
     bar.finish_and_clear();
+    if procs.interrupted && done_steps > first {
+        // Ctrl-C: keep the work done so far resumable. A participant that cannot checkpoint
+        // (e.g. reports Unsupported) does not spoil the orderly stop.
+        procs.stopping = true;
+        if let Err(e) = checkpoint(
+            coord,
+            procs,
+            &opts.out,
+            done_steps,
+            dt,
+            sc.scheme,
+            step_timeout,
+        ) {
+            tracing::warn!("no checkpoint at interrupt: {}", e.message);
+        }
+    }
 
     // Stop: both finish their outputs and acknowledge.
     let phase = "while stopping";
@@ -394,11 +482,14 @@ fn drive(
 
 /// Asks both participants for a checkpoint of `steps` completed steps, in
 /// `checkpoints/step-<steps>`; the folder is renamed into place only when both are done.
+#[allow(clippy::too_many_arguments)]
 fn checkpoint(
     coord: &mut Coordinator,
     procs: &mut Procs,
     out: &Path,
     steps: u64,
+    dt: f64,
+    scheme: Scheme,
     timeout: Duration,
 ) -> Result<(), RunError> {
     let fin = out.join("checkpoints").join(format!("step-{steps}"));
@@ -428,6 +519,19 @@ fn checkpoint(
     for s in &r {
         expect(s, StatusKind::Done, Some(steps), &phase)?;
     }
+    let meta = CheckpointMeta {
+        format: "cosim-checkpoint".into(),
+        version: resume::CHECKPOINT_FORMAT_VERSION,
+        step: steps,
+        time: steps as f64 * dt,
+        dt,
+        scheme: resume::scheme_name(scheme).into(),
+    };
+    resume::write_meta(&tmp, &meta).map_err(|m| RunError::new(Exit::Internal, m))?;
+    if fin.exists() {
+        // A resumed run passes the step of an earlier run's checkpoint again: replace it.
+        let _ = std::fs::remove_dir_all(&fin);
+    }
     std::fs::rename(&tmp, &fin).map_err(|e| {
         RunError::new(
             Exit::Internal,
@@ -439,7 +543,7 @@ fn checkpoint(
 }
 
 /// The scenario's dt (refused if above a participant's critical step), or the automatic one.
-fn choose_dt(sc: &Scenario, critical: [f64; 2]) -> Result<f64, RunError> {
+fn choose_dt(sc: &Scenario, resumed: Option<f64>, critical: [f64; 2]) -> Result<f64, RunError> {
     let (limit, who) = if critical[0] <= critical[1] {
         (critical[0], Role::Dem)
     } else {
@@ -453,7 +557,7 @@ fn choose_dt(sc: &Scenario, critical: [f64; 2]) -> Result<f64, RunError> {
             ),
         ));
     }
-    match sc.dt {
+    match resumed.or(sc.dt) {
         Some(dt) if dt > limit => Err(RunError::new(
             Exit::BadScenario,
             format!(
@@ -471,4 +575,20 @@ fn choose_dt(sc: &Scenario, critical: [f64; 2]) -> Result<f64, RunError> {
             ),
         )),
     }
+}
+
+/// Rewrites a monitors CSV keeping the header and the rows of steps before `first`.
+fn truncate_rows(path: &Path, first: u64) -> Result<(), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut kept = String::with_capacity(text.len());
+    for (i, line) in text.lines().enumerate() {
+        let step = line.split(',').next().and_then(|v| v.parse::<f64>().ok());
+        if i == 0 || step.is_some_and(|n| n < first as f64) {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    cosim_io::write_atomic(path, kept.as_bytes())
+        .map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
 }

@@ -3,6 +3,8 @@
 mod exit;
 mod launch;
 mod lockstep;
+mod plots;
+mod resume;
 mod scenario;
 mod signals;
 
@@ -41,6 +43,17 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Continue an interrupted or failed run from its latest checkpoint, in the same run folder.
+    Resume {
+        /// The run folder of the earlier run.
+        run_dir: PathBuf,
+        /// Run id used in shared-memory names (default: generated).
+        #[arg(long)]
+        run_id: Option<String>,
+        /// No progress bar; only warnings and errors on the terminal.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Validate a scenario: the orchestrator's part, then each participant's (`--check`).
     Check {
         /// The scenario file (TOML).
@@ -57,6 +70,11 @@ fn main() -> ExitCode {
             run_id,
             quiet,
         } => run(&scenario, out, run_id, quiet),
+        Cmd::Resume {
+            run_dir,
+            run_id,
+            quiet,
+        } => resume_run(&run_dir, run_id, quiet),
         Cmd::Check { scenario } => check(&scenario),
     };
     match r {
@@ -80,10 +98,7 @@ fn run(
     quiet: bool,
 ) -> Result<(), RunError> {
     let sc = load(path)?;
-    let run_id = match run_id {
-        Some(r) => RunId::new(&r).map_err(|e| RunError::new(Exit::Internal, e.to_string()))?,
-        None => RunId::generate(),
-    };
+    let run_id = new_run_id(run_id)?;
     let out = out.unwrap_or_else(|| {
         let stem = sc
             .path
@@ -105,21 +120,68 @@ fn run(
             ),
         ));
     }
+    execute(&sc, out, run_id, quiet, None)
+}
+
+fn resume_run(run_dir: &Path, run_id: Option<String>, quiet: bool) -> Result<(), RunError> {
+    let bad = |m: String| RunError::new(Exit::BadScenario, m);
+    let scenario = resume::scenario_of(run_dir).map_err(bad)?;
+    let from = resume::latest(run_dir).map_err(bad)?;
+    let sc = load(&scenario)?;
+    execute(
+        &sc,
+        run_dir.to_path_buf(),
+        new_run_id(run_id)?,
+        quiet,
+        Some(from),
+    )
+}
+
+fn new_run_id(given: Option<String>) -> Result<RunId, RunError> {
+    match given {
+        Some(r) => RunId::new(&r).map_err(|e| RunError::new(Exit::Internal, e.to_string())),
+        None => Ok(RunId::generate()),
+    }
+}
+
+/// Runs (or resumes) in the run folder `out`.
+fn execute(
+    sc: &Scenario,
+    out: PathBuf,
+    run_id: RunId,
+    quiet: bool,
+    resume: Option<resume::Resume>,
+) -> Result<(), RunError> {
     std::fs::create_dir_all(out.join("logs")).map_err(|e| {
         RunError::new(
             Exit::Internal,
             format!("cannot create {}: {e}", out.display()),
         )
     })?;
-    init_logging(&out.join("logs").join("orchestrator.log"), quiet)?;
+    // Participants may change their working folder: give them absolute paths.
+    let out = std::fs::canonicalize(&out)
+        .map_err(|e| RunError::new(Exit::Internal, format!("{}: {e}", out.display())))?;
+    init_logging(
+        &out.join("logs").join("orchestrator.log"),
+        quiet,
+        resume.is_some(),
+    )?;
     signals::install();
-    tracing::info!(scenario = %sc.path.display(), run = %run_id, out = %out.display(), "starting run");
+    match &resume {
+        None => {
+            tracing::info!(scenario = %sc.path.display(), run = %run_id, out = %out.display(), "starting run")
+        }
+        Some(r) => {
+            tracing::info!(scenario = %sc.path.display(), run = %run_id, out = %out.display(), step = r.step, "resuming run")
+        }
+    }
     let opts = lockstep::RunOptions {
         out: out.clone(),
         run_id,
         quiet,
+        resume,
     };
-    let summary = lockstep::run(&sc, &opts)?;
+    let summary = lockstep::run(sc, &opts)?;
     let rate = summary.steps as f64 / summary.wall.as_secs_f64().max(1e-9);
     println!(
         "finished {} steps of {:e} s ({:e} s simulated) in {:.2} s wall, {:.1} steps/s; outputs in {}",
@@ -135,15 +197,21 @@ fn run(
 
 /// Logs to stderr (level from RUST_LOG, default info; warnings only with --quiet) and, in full,
 /// to the run folder's orchestrator.log.
-fn init_logging(file: &Path, quiet: bool) -> Result<(), RunError> {
+fn init_logging(file: &Path, quiet: bool, append: bool) -> Result<(), RunError> {
     use tracing_subscriber::prelude::*;
     use tracing_subscriber::{EnvFilter, fmt};
-    let f = std::fs::File::create(file).map_err(|e| {
-        RunError::new(
-            Exit::Internal,
-            format!("cannot create {}: {e}", file.display()),
-        )
-    })?;
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .write(true)
+        .append(append)
+        .truncate(!append)
+        .open(file)
+        .map_err(|e| {
+            RunError::new(
+                Exit::Internal,
+                format!("cannot create {}: {e}", file.display()),
+            )
+        })?;
     let term = EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| EnvFilter::new(if quiet { "warn" } else { "info" }));
     tracing_subscriber::registry()

@@ -26,6 +26,9 @@ struct File {
     /// Coupling settings; read by the participants (e.g. interface selection, prism thickness).
     #[allow(dead_code)]
     coupling: Option<toml::Table>,
+    /// `[[plot]]`: PNG plots of monitor columns written into the run folder.
+    #[serde(default)]
+    plot: Vec<Spanned<crate::plots::PlotSpec>>,
 }
 
 /// `[simulation]`: how long, how fine, which scheme, and the run's limits.
@@ -85,6 +88,8 @@ pub struct Scenario {
     pub checkpoint_interval: u64,
     /// Participant command lines (DEM, FEM); `None` means the built-in server.
     pub commands: [Option<Vec<String>>; 2],
+    /// The `[[plot]]` tables with the line each starts on.
+    pub plots: Vec<(crate::plots::PlotSpec, usize)>,
 }
 
 impl Scenario {
@@ -217,6 +222,11 @@ impl Scenario {
             output_interval: count(&sim.output_interval, "output_interval")?,
             checkpoint_interval: count(&sim.checkpoint_interval, "checkpoint_interval")?,
             commands: [command(&file.dem, "dem")?, command(&file.fem, "fem")?],
+            plots: file
+                .plot
+                .iter()
+                .map(|p| (p.get_ref().clone(), line_of(&text, p.span().start)))
+                .collect(),
             text,
         })
     }

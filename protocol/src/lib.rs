@@ -6,11 +6,13 @@
 //! - [`participant`]: a solver's side: connect, announce, wait for commands, report.
 //! - [`data`]: the per-step arrays between the solvers (interface, forces, kinematics).
 //! - [`driver`]: the whole participant loop for a FEM or a DEM solver behind a trait.
+//! - [`cli`]: the participant command line (`--run --role --config --out`, `--check`).
 //! - [`coordinator`]: the orchestrator's side: create services, broadcast commands, gather
 //!   statuses, watch peers.
 //!
 //! `PROTOCOL.md` beside this crate is the language-neutral specification.
 
+pub mod cli;
 pub mod coordinator;
 pub mod data;
 pub mod driver;

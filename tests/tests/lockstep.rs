@@ -339,3 +339,77 @@ fn check_reports_orchestrator_and_participant_errors() {
         "{e}"
     );
 }
+
+/// Ctrl-C writes a checkpoint; `orchestrator resume` continues from it in the same run folder,
+/// and the monitors of the resumed run equal those of an uninterrupted run bit for bit (the
+/// participants restore their running checksums from their checkpoint files).
+#[test]
+fn interrupted_run_resumes_bit_identically() {
+    let text = scenario(
+        "steps = 120\ndt = 1e-3\ncheckpoint_interval = 50",
+        "work_us = 300",
+        "nodes = 20\nwork_us = 300",
+    );
+    let whole = run("resume-ref", &text);
+    whole.assert_code(0);
+
+    let running = start("resume-cut", &text);
+    running.wait_for_lines("dem/order.log", 130, Duration::from_secs(30));
+    // SAFETY: plain syscall on the orchestrator the test started.
+    unsafe { libc::kill(running.child.id() as i32, libc::SIGINT) };
+    let cut = running.wait(Duration::from_secs(30));
+    cut.assert_code(130);
+    let steps_done: u64 = cut
+        .read("summary.txt")
+        .lines()
+        .next()
+        .unwrap()
+        .trim_start_matches("steps = ")
+        .parse()
+        .unwrap();
+    assert!(steps_done < 120, "the run finished before the interrupt");
+    assert!(
+        cut.out
+            .join(format!("checkpoints/step-{steps_done}/run.toml"))
+            .exists(),
+        "no checkpoint at the interrupt"
+    );
+
+    let o = std::process::Command::new(bin("orchestrator"))
+        .args(["resume", "--quiet"])
+        .arg(&cut.out)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "resume failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(cut.read("monitors.csv"), whole.read("monitors.csv"));
+}
+
+/// A checkpoint written by an incompatible orchestrator is refused with both versions named.
+#[test]
+fn incompatible_checkpoint_is_refused() {
+    let r = run(
+        "ckpt-version",
+        &scenario("steps = 12\ndt = 1e-3\ncheckpoint_interval = 5", "", ""),
+    );
+    r.assert_code(0);
+    let meta = r.out.join("checkpoints/step-10/run.toml");
+    let text = std::fs::read_to_string(&meta)
+        .unwrap()
+        .replace("version = 1", "version = 7");
+    std::fs::write(&meta, text).unwrap();
+    let o = std::process::Command::new(bin("orchestrator"))
+        .args(["resume", "--quiet"])
+        .arg(&r.out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("version 7") && e.contains("reads 'cosim-checkpoint' version 1"),
+        "{e}"
+    );
+}

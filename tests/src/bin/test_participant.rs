@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::Parser;
 use e2e_tests::{monotonic_ns, reference_node, test_force, test_kinematics};
+use protocol::cli::{Mode, ParticipantArgs};
 use protocol::driver::{
     self, DemSetup, DemSolver, FemSetup, FemSolver, SetupInfo, SolverError, StepInfo,
 };
@@ -34,16 +35,8 @@ use protocol::{FailCode, Kinematics, Role, RunId, Scheme, Vec3};
 
 #[derive(Parser)]
 struct Args {
-    #[arg(long)]
-    run: Option<String>,
-    #[arg(long)]
-    role: Role,
-    #[arg(long)]
-    config: PathBuf,
-    #[arg(long)]
-    out: Option<PathBuf>,
-    #[arg(long)]
-    check: bool,
+    #[command(flatten)]
+    p: ParticipantArgs,
 }
 
 #[derive(Debug, Default, Clone, serde::Deserialize)]
@@ -69,10 +62,11 @@ struct Table {
     constant_force: Option<[f64; 3]>,
 }
 
+/// The scenario as this participant sees it: only its own table is typed.
 #[derive(serde::Deserialize)]
 struct File {
-    dem: Option<Table>,
-    fem: Option<Table>,
+    dem: Option<toml::Value>,
+    fem: Option<toml::Value>,
 }
 
 fn main() {
@@ -83,28 +77,32 @@ fn main() {
 }
 
 fn real_main() -> anyhow::Result<()> {
-    let args = Args::parse();
-    let text = std::fs::read_to_string(&args.config)
-        .with_context(|| format!("reading {}", args.config.display()))?;
+    let args = Args::parse().p;
+    let role = args.role.context("--role is required")?;
+    let mode = args.mode(role).map_err(anyhow::Error::msg)?;
+    let config = match &mode {
+        Mode::Check { config } | Mode::Run { config, .. } => config.clone(),
+    };
+    let text = std::fs::read_to_string(&config)
+        .with_context(|| format!("reading {}", config.display()))?;
     let file: File =
-        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", args.config.display()))?;
-    let table = match args.role {
+        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
+    let own = match role {
         Role::Dem => file.dem,
         Role::Fem => file.fem,
-    }
-    .unwrap_or_default();
+    };
+    let table: Table = match own {
+        Some(v) => v
+            .try_into()
+            .map_err(|e| anyhow::anyhow!("{}: [{role}]: {e}", config.display()))?,
+        None => Table::default(),
+    };
     if table.nodes == Some(0) {
-        bail!(
-            "{}: [{}] nodes must be at least 1",
-            args.config.display(),
-            args.role
-        );
+        bail!("{}: [{role}] nodes must be at least 1", config.display());
     }
-    if args.check {
+    let Mode::Run { run, out, .. } = mode else {
         return Ok(());
-    }
-    let run = RunId::new(args.run.as_deref().context("--run is required")?)?;
-    let out = args.out.context("--out is required")?;
+    };
     std::fs::create_dir_all(&out)?;
     std::fs::write(out.join("pid"), std::process::id().to_string())?;
     let mut announce = Announce::new("test-participant", env!("CARGO_PKG_VERSION"));
@@ -123,7 +121,7 @@ fn real_main() -> anyhow::Result<()> {
         first: 0,
         level: 0,
     };
-    let r = match args.role {
+    let r = match role {
         Role::Dem if t.table.wrong_tag_at.is_some() => {
             return dem_with_wrong_tag(&run, &announce, &mut t);
         }
@@ -247,10 +245,35 @@ impl Test {
         )
     }
 
+    /// Restores the checksum written by [`Test::checkpoint_file`], so that a resumed run's
+    /// monitors continue exactly.
+    fn restore(&mut self, info: &SetupInfo, role: &str) -> Result<(), SolverError> {
+        let Some(dir) = &info.restore_from else {
+            return Ok(());
+        };
+        let path = dir.join(format!("{role}.ckpt"));
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| SolverError::new(FailCode::Setup, format!("{}: {e}", path.display())))?;
+        let mut it = text.split_whitespace();
+        let step: u64 = it.next().and_then(|v| v.parse().ok()).unwrap_or(u64::MAX);
+        if step != info.first_step {
+            return Err(SolverError::new(
+                FailCode::Setup,
+                format!(
+                    "{} holds step {step}, resuming at {}",
+                    path.display(),
+                    info.first_step
+                ),
+            ));
+        }
+        self.checksum = it.next().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN);
+        Ok(())
+    }
+
     fn checkpoint_file(&self, dir: &Path, role: &str, step: u64) -> Result<(), SolverError> {
         std::fs::write(
             dir.join(format!("{role}.ckpt")),
-            format!("{step} {}", self.checksum),
+            format!("{step} {:?}", self.checksum),
         )
         .map_err(|e| {
             SolverError::new(
@@ -268,6 +291,7 @@ impl FemSolver for Test {
         self.scheme = info.scheme;
         self.first = info.first_step;
         self.level = info.first_step;
+        self.restore(info, "fem")?;
         let nodes: Vec<[f64; 3]> = (0..self.nodes).map(reference_node).collect();
         let triangles = (0..self.nodes.saturating_sub(2))
             .map(|i| [i as u32, i as u32 + 1, i as u32 + 2])
@@ -354,7 +378,14 @@ impl DemSolver for Test {
     ) -> Result<DemSetup, SolverError> {
         self.nodes = interface.nodes.len();
         self.step = info.first_step;
-        for (i, n) in interface.nodes.iter().enumerate() {
+        self.restore(info, "dem")?;
+        let pattern = self.verify() && self.table.constant_force.is_none();
+        for (i, n) in interface
+            .nodes
+            .iter()
+            .enumerate()
+            .take(if pattern { usize::MAX } else { 0 })
+        {
             if *n != reference_node(i) {
                 return Err(Self::mismatch("interface", 0, i, n, reference_node(i)));
             }
@@ -364,7 +395,7 @@ impl DemSolver for Test {
             .iter()
             .enumerate()
             .all(|(i, t)| *t == [i as u32, i as u32 + 1, i as u32 + 2]);
-        if !ok_tris || interface.triangles.len() != self.nodes.saturating_sub(2) {
+        if pattern && (!ok_tris || interface.triangles.len() != self.nodes.saturating_sub(2)) {
             return Err(SolverError::new(
                 FailCode::Setup,
                 "interface triangles differ from the test pattern",

@@ -224,3 +224,81 @@ impl Run {
         std::fs::read_to_string(self.out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
     }
 }
+
+/// Like [`start`], but first writes `files` (name, content) next to the scenario, so that the
+/// scenario can name them by relative paths (e.g. a mesh).
+pub fn start_with_files(tag: &str, text: &str, files: &[(&str, String)]) -> Running {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, content) in files {
+        std::fs::write(dir.path().join(name), content).expect("write scenario file");
+    }
+    let sc = dir.path().join("scenario.toml");
+    std::fs::write(&sc, text).expect("write scenario");
+    let out = dir.path().join("out");
+    let run_id = unique_id(tag);
+    let child = Command::new(bin("orchestrator"))
+        .args(["run", "--quiet", "--run-id", &run_id, "--out"])
+        .arg(&out)
+        .arg(&sc)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start orchestrator");
+    Running {
+        dir,
+        out,
+        run_id,
+        child,
+        start: Instant::now(),
+    }
+}
+
+/// Runs `orchestrator check` on the scenario text with `files` written next to it; returns
+/// (exit code, stdout, stderr).
+pub fn check_with_files(text: &str, files: &[(&str, String)]) -> (Option<i32>, String, String) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, content) in files {
+        std::fs::write(dir.path().join(name), content).expect("write scenario file");
+    }
+    let sc = dir.path().join("scenario.toml");
+    std::fs::write(&sc, text).expect("write scenario");
+    let o = Command::new(bin("orchestrator"))
+        .arg("check")
+        .arg(&sc)
+        .stdin(Stdio::null())
+        .output()
+        .expect("run orchestrator check");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// The text of a file of the repository's `scenarios/` folder.
+pub fn shipped_scenario(name: &str) -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenarios")
+        .join(name);
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Column `name` of a CSV text, as numbers.
+pub fn csv_column(csv: &str, name: &str) -> Vec<f64> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let k = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
+    lines
+        .map(|l| {
+            l.split(',')
+                .nth(k)
+                .expect("column")
+                .parse()
+                .expect("number")
+        })
+        .collect()
+}

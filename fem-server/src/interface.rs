@@ -1,0 +1,87 @@
+//! Coupling interface: outward boundary triangles of the mesh and the interface-node map.
+
+use std::collections::HashSet;
+
+use crate::config::InterfaceConfig;
+use crate::error::{FemError, Result};
+use crate::mesh::{Mesh, sorted3};
+
+/// The coupling surface.
+#[derive(Debug, Clone, Default)]
+pub struct Interface {
+    /// Mesh node index of each interface node (ascending).
+    pub nodes: Vec<u32>,
+    /// Reference coordinates of the interface nodes (m).
+    pub coords: Vec<[f64; 3]>,
+    /// Triangles as indices into `nodes`, counter-clockwise seen from outside:
+    /// `(v1 - v0) x (v2 - v0)` points out of the body.
+    pub triangles: Vec<[u32; 3]>,
+    /// Mesh node -> interface index, `u32::MAX` when the node is not on the interface.
+    pub of_mesh_node: Vec<u32>,
+}
+
+impl Interface {
+    /// Selects the boundary faces named by `cfg` (all of them by default).
+    pub fn new(mesh: &Mesh, cfg: &InterfaceConfig) -> Result<Self> {
+        let boundary = mesh.boundary_faces();
+        let mut faces: Vec<[u32; 3]> = if cfg.surfaces.is_empty() {
+            boundary
+        } else {
+            let mut wanted: HashSet<[u32; 3]> = HashSet::new();
+            for name in &cfg.surfaces {
+                let tris = mesh.surfaces.get(name).ok_or_else(|| {
+                    FemError::Config(format!(
+                        "fem.interface.surfaces: no surface named '{name}' (known: {:?})",
+                        mesh.surfaces.keys().collect::<Vec<_>>()
+                    ))
+                })?;
+                wanted.extend(tris.iter().map(|&f| sorted3(f)));
+            }
+            // Orientation comes from the tets, whatever the source surface said.
+            boundary
+                .into_iter()
+                .filter(|f| wanted.contains(&sorted3(*f)))
+                .collect()
+        };
+        if let Some([lo, hi]) = cfg.within {
+            faces.retain(|f| {
+                let c = [0, 1, 2]
+                    .map(|k| f.iter().map(|&i| mesh.nodes[i as usize][k]).sum::<f64>() / 3.0);
+                (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k])
+            });
+        }
+        Ok(Self::from_faces(mesh, &faces))
+    }
+
+    /// Builds the interface from outward faces given in mesh node indices.
+    pub fn from_faces(mesh: &Mesh, faces: &[[u32; 3]]) -> Self {
+        let mut nodes: Vec<u32> = faces.iter().flatten().copied().collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        let mut of_mesh_node = vec![u32::MAX; mesh.n_nodes()];
+        for (k, &n) in nodes.iter().enumerate() {
+            of_mesh_node[n as usize] = k as u32;
+        }
+        let triangles = faces
+            .iter()
+            .map(|f| f.map(|i| of_mesh_node[i as usize]))
+            .collect();
+        let coords = nodes.iter().map(|&n| mesh.nodes[n as usize]).collect();
+        Interface {
+            nodes,
+            coords,
+            triangles,
+            of_mesh_node,
+        }
+    }
+
+    /// Number of interface nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// True when no face was selected.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+}

@@ -1,0 +1,222 @@
+//! The FEM as a coupling participant: a thin adapter of [`Model`] to
+//! [`protocol::driver::FemSolver`]. The protocol loop itself lives in the `protocol` crate.
+//!
+//! Outputs go to the participant's `--out` folder: `fem.pvd` + `fem_NNNNNNNN.vtu` and a row of
+//! `fem_history.csv` on the steps the orchestrator flags (and at the start). A checkpoint is `fem.ckpt` in the
+//! folder the orchestrator names.
+
+use std::path::{Path, PathBuf};
+
+use protocol::driver::{FemSetup, FemSolver, SetupInfo, SolverError, StepInfo};
+use protocol::{FailCode, Kinematics, MAX_MONITORS, Vec3};
+
+use crate::config::Scenario;
+use crate::error::FemError;
+use crate::model::Model;
+use crate::output::OutputWriter;
+
+/// File name of the FEM's part of a coupled checkpoint.
+pub const CHECKPOINT_FILE: &str = "fem.ckpt";
+
+/// The FEM participant's state.
+pub struct FemParticipant {
+    config: PathBuf,
+    scenario: Option<Scenario>,
+    out: PathBuf,
+    model: Option<Model>,
+    writer: Option<OutputWriter>,
+    positions: Vec<[f64; 3]>,
+    velocities: Vec<[f64; 3]>,
+    forces: Vec<[f64; 3]>,
+}
+
+/// Setup errors: bad or missing input (an unreadable or malformed mesh, inverted elements, bad
+/// keys) is a configuration error, reported as such so the orchestrator exits with its bad-input code.
+fn setup_error(e: FemError) -> SolverError {
+    let code = match e {
+        FemError::Checkpoint(_) | FemError::Diverged { .. } | FemError::Output { .. } => {
+            FailCode::Setup
+        }
+        _ => FailCode::Config,
+    };
+    SolverError::new(code, e.to_string())
+}
+
+impl FemParticipant {
+    /// A participant for the `[fem]` table of the scenario file `config`, writing into `out`.
+    /// The file is read at Setup, so that its errors reach the orchestrator as a Failed status.
+    pub fn new(config: &Path, out: &Path) -> FemParticipant {
+        FemParticipant {
+            config: config.to_path_buf(),
+            scenario: None,
+            out: out.to_path_buf(),
+            model: None,
+            writer: None,
+            positions: Vec::new(),
+            velocities: Vec::new(),
+            forces: Vec::new(),
+        }
+    }
+
+    fn model(&mut self) -> Result<&mut Model, SolverError> {
+        self.model
+            .as_mut()
+            .ok_or_else(|| SolverError::new(FailCode::Protocol, "no model: Setup has not run"))
+    }
+}
+
+impl FemSolver for FemParticipant {
+    fn setup(&mut self, info: &SetupInfo) -> Result<FemSetup, SolverError> {
+        let scenario = Scenario::load(&self.config).map_err(setup_error)?;
+        let cfg = scenario.fem().map_err(setup_error)?.clone();
+        let mut model = Model::from_config(&cfg, &scenario.base_dir).map_err(setup_error)?;
+        if let Some(dir) = &info.restore_from {
+            let path = dir.join(CHECKPOINT_FILE);
+            let bytes = std::fs::read(&path).map_err(|e| {
+                SolverError::new(
+                    FailCode::Setup,
+                    format!("cannot read {}: {e}", path.display()),
+                )
+            })?;
+            model.restore_state(&bytes).map_err(|e| {
+                SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
+            })?;
+            if model.steps() != info.first_step {
+                return Err(SolverError::new(
+                    FailCode::Setup,
+                    format!(
+                        "{} holds step {}, the orchestrator resumes at step {}",
+                        path.display(),
+                        model.steps(),
+                        info.first_step
+                    ),
+                ));
+            }
+        }
+        let resume = info.restore_from.is_some();
+        let mut writer =
+            OutputWriter::new(&self.out, &cfg.output, &mut model, resume).map_err(setup_error)?;
+        if !resume {
+            writer.write_fields(&model).map_err(setup_error)?;
+            writer.write_history(&mut model).map_err(setup_error)?;
+        }
+        let iface = model.interface();
+        let n = iface.len();
+        let setup = FemSetup {
+            nodes: iface.coords.clone(),
+            triangles: iface.triangles.clone(),
+            critical_dt: model.critical_dt(),
+            monitor_names: monitor_names(&cfg.output),
+        };
+        self.positions = vec![[0.0; 3]; n];
+        self.velocities = vec![[0.0; 3]; n];
+        self.forces = vec![[0.0; 3]; n];
+        model.interface_kinematics(&mut self.positions, &mut self.velocities);
+        self.model = Some(model);
+        self.writer = Some(writer);
+        self.scenario = Some(scenario);
+        tracing::info!(
+            interface_nodes = n,
+            critical_dt = setup.critical_dt,
+            "fem ready"
+        );
+        Ok(setup)
+    }
+
+    fn kinematics(&self, out: &mut [Kinematics]) {
+        // setup() and step() keep positions and velocities current.
+        for ((o, p), v) in out.iter_mut().zip(&self.positions).zip(&self.velocities) {
+            o.position = *p;
+            o.velocity = *v;
+        }
+    }
+
+    fn step(&mut self, s: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError> {
+        if let Some(f) = forces {
+            for (d, v) in self.forces.iter_mut().zip(f) {
+                *d = v.v;
+            }
+            let forces = std::mem::take(&mut self.forces);
+            let r = self.model()?.set_coupling_forces(&forces);
+            self.forces = forces;
+            r.map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
+        }
+        let model = self
+            .model
+            .as_mut()
+            .ok_or_else(|| SolverError::new(FailCode::Protocol, "Step before Setup"))?;
+        model.step(s.dt);
+        model.check_finite().map_err(|e| {
+            SolverError::new(FailCode::NonFinite, format!("{e} (dt = {:e} s)", s.dt))
+        })?;
+        model.interface_kinematics(&mut self.positions, &mut self.velocities);
+        let (Some(model), Some(writer)) = (self.model.as_mut(), self.writer.as_mut()) else {
+            return Err(SolverError::new(FailCode::Protocol, "Step before Setup"));
+        };
+        // The history (with its reactions, one assembly each) and the fields are written on the
+        // steps the orchestrator flags; the per-step series is the orchestrator's monitors.csv.
+        if s.output {
+            writer
+                .write_history(model)
+                .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))?;
+            writer
+                .write_fields(model)
+                .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    fn monitors(&self) -> Vec<f64> {
+        let Some(model) = &self.model else {
+            return Vec::new();
+        };
+        let mut model_values = Vec::new();
+        if let Some(cfg) = self.scenario.as_ref().and_then(|s| s.fem().ok()) {
+            for s in &cfg.output.displacement {
+                model_values.extend(model.mean_displacement(s).unwrap_or([f64::NAN; 3]));
+            }
+        }
+        model_values.extend(model.total_external_load());
+        model_values.push(model.kinetic_energy());
+        model_values.truncate(MAX_MONITORS);
+        model_values
+    }
+
+    fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
+        let model = self.model()?;
+        if model.steps() != step {
+            return Err(SolverError::new(
+                FailCode::Protocol,
+                format!(
+                    "checkpoint of step {step} requested, the FEM is at step {}",
+                    model.steps()
+                ),
+            ));
+        }
+        let path = dir.join(CHECKPOINT_FILE);
+        cosim_io::write_atomic(&path, &model.save_state()).map_err(|e| {
+            SolverError::new(
+                FailCode::Io,
+                format!("cannot write {}: {e}", path.display()),
+            )
+        })
+    }
+
+    fn finish(&mut self) -> Result<(), SolverError> {
+        Ok(())
+    }
+}
+
+/// Monitor names: mean displacement of each chosen set, total external load, kinetic energy
+/// (at most [`MAX_MONITORS`]). Reactions are not monitored every step (each costs a force
+/// assembly); they are in `fem_history.csv` on the output steps.
+fn monitor_names(cfg: &crate::config::OutputConfig) -> Vec<String> {
+    let mut names: Vec<String> = cfg
+        .displacement
+        .iter()
+        .flat_map(|s| ["ux", "uy", "uz"].map(|c| format!("{s}_{c}")))
+        .collect();
+    names.extend(["fext_x", "fext_y", "fext_z", "kinetic"].map(String::from));
+    names.truncate(MAX_MONITORS);
+    names
+}

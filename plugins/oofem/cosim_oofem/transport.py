@@ -1,0 +1,257 @@
+"""The FEM participant's iceoryx2 ports (PROTOCOL.md §2, §4, §5), on the Python binding 0.10.0.
+
+The orchestrator creates every service; this module only opens them (default QoS, which an open
+does not check) and creates the ports: subscribers first (control and the role's data), then the
+status publisher; data publishers once the node count is known. Every received
+data header is checked (run tag, step, count, finiteness) as the Rust side does, and the errors
+carry the protocol's failure codes. Waiting is a blocking event wait in 250 ms slices, checking
+between slices that the orchestrator is still alive; nothing spins.
+
+Python 0.10.0 limitations handled here: ``payload().len()`` of a slice is in bytes (element
+counts come from the iceoryx2 header), and publishers have no backpressure *handler*, so the data
+publishers use ``DiscardData``: in lockstep a receive buffer of two never fills unless the peer
+stopped reading, and then the peer fails on the missing sample while a retrying send would hang.
+"""
+
+import ctypes
+import os
+import time
+
+import numpy as np
+import iceoryx2 as iox2
+
+from . import wire
+from .wire import FailCode
+
+LIVENESS_SLICE_S = 0.25
+
+
+class ProtocolFailure(Exception):
+    """A failure to report as Failed{code, step, message}."""
+
+    def __init__(self, code, message, step=None):
+        super().__init__(message)
+        self.code = code
+        self.step = step
+
+
+class OrchestratorGone(Exception):
+    """The orchestrator's process or iceoryx2 node is gone: exit without reporting."""
+
+
+def _name(s):
+    return iox2.ServiceName.new(s)
+
+
+class Ports:
+    """Control and status ports of one participant role (``wire.ROLE_DEM`` or ``wire.ROLE_FEM``)
+    of run ``run_id``, and the run's data services. A subclass creates the role's data ports."""
+
+    def __init__(self, run_id, role):
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+        self.run_id = run_id
+        self.role = role
+        rname = "fem" if role == wire.ROLE_FEM else "dem"
+        self.tag = wire.run_tag(run_id)
+        self.parent_pid = os.getppid()
+        self.node = (iox2.NodeBuilder.new()
+                     .name(iox2.NodeName.new(f"{rname}-{run_id}"))
+                     .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+                     .create(iox2.ServiceType.Ipc))
+        pre = f"cosim/{run_id}/"
+        sb = self.node.service_builder
+        try:
+            self.control_svc = sb(_name(pre + f"{rname}/control")).publish_subscribe(wire.Command).open()
+            self.control_ev = sb(_name(pre + f"{rname}/control")).event().open()
+            self.status_svc = sb(_name(pre + f"{rname}/status")).publish_subscribe(wire.Status).open()
+            self.status_ev = sb(_name(pre + "status")).event().open()
+            self.nodes_svc = (sb(_name(pre + "interface/nodes")).publish_subscribe(iox2.Slice[wire.Vec3])
+                              .user_header(wire.DataHeader).open())
+            self.tris_svc = (sb(_name(pre + "interface/triangles")).publish_subscribe(iox2.Slice[wire.Triangle])
+                             .user_header(wire.DataHeader).open())
+            self.forces_svc = (sb(_name(pre + "forces")).publish_subscribe(iox2.Slice[wire.Vec3])
+                               .user_header(wire.DataHeader).open())
+            self.kin_svc = (sb(_name(pre + "kinematics")).publish_subscribe(iox2.Slice[wire.Kinematics])
+                            .user_header(wire.DataHeader).open())
+        except Exception as e:  # iceoryx2 raises its own exception classes
+            raise RuntimeError(f"opening the services of run {run_id}: {type(e).__name__}: {e}") from e
+        # Subscribers first, so that nothing published to us can be dropped.
+        self.control = self.control_svc.subscriber_builder().create()
+        self.control_listener = self.control_ev.listener_builder().create()
+        self._data_subscribers()
+        self.status = self.status_svc.publisher_builder().max_loaned_samples(1).create()
+        self.status_notifier = self.status_ev.notifier_builder().create()
+        self.n_nodes = 0
+
+    def _data_subscribers(self):
+        raise NotImplementedError
+
+    # ---- status -------------------------------------------------------------------------
+
+    def send_status(self, kind, step=0, code=0, critical_dt=0.0, monitors=(), message="",
+                    name="", version="", protocol_version=0, n_names=None):
+        """Publishes one Status and notifies the orchestrator (event id = the role code).
+        ``n_names`` (Ready) is the number of monitor names in ``message``."""
+        s = wire.Status()
+        s.kind, s.role, s.code, s.step = kind, self.role, code, step
+        s.protocol_version = protocol_version
+        s.critical_dt = critical_dt
+        s.pid = os.getpid()
+        m = list(monitors)[: wire.MAX_MONITORS]
+        for i, v in enumerate(m):
+            s.monitors[i] = v
+        s.n_monitors = len(m) if n_names is None else min(n_names, wire.MAX_MONITORS)
+        s.message_len = wire.put_text(s.message, message)
+        s.name_len = wire.put_text(s.name, name)
+        s.version_len = wire.put_text(s.version, version)
+        self.status.send_copy(s)
+        self.status_notifier.notify_with_custom_event_id(iox2.EventId.new(self.role))
+
+    # ---- commands -----------------------------------------------------------------------
+
+    def next_command(self):
+        """Blocks until the next command (a copy); raises OrchestratorGone or ProtocolFailure."""
+        last_check = time.monotonic()
+        while True:
+            sample = self.control.receive()
+            if sample is not None:
+                c = wire.Command()
+                ctypes.memmove(ctypes.byref(c), sample.payload_ptr, ctypes.sizeof(c))
+                sample.delete()
+                if c.kind not in wire.COMMAND_NAMES:
+                    raise ProtocolFailure(FailCode.PROTOCOL, f"protocol violation: unknown command kind {c.kind}")
+                if c.run_tag != self.tag:
+                    raise ProtocolFailure(
+                        FailCode.PROTOCOL,
+                        f"protocol violation: command for another run (tag {c.run_tag:#x}, expected {self.tag:#x})")
+                return c
+            self.control_listener.timed_wait(iox2.Duration.from_secs_f64(LIVENESS_SLICE_S))
+            if time.monotonic() - last_check >= LIVENESS_SLICE_S:
+                last_check = time.monotonic()
+                self.check_orchestrator()
+
+    def check_orchestrator(self):
+        """Raises OrchestratorGone if the orchestrator's process or iceoryx2 node is gone.
+
+        The Python binding cannot list a service's publishers with their node ids, so the node is
+        found among the nodes attached to the control service: some node other than ours must be
+        alive there, and the control service must still have its publisher. The orchestrator
+        started us, so a changed parent pid means it died too."""
+        if os.getppid() != self.parent_pid:
+            raise OrchestratorGone("the orchestrator process exited (parent changed)")
+        if self.control_svc.dynamic_config.number_of_publishers == 0:
+            raise OrchestratorGone("the control service has no publisher")
+        me = self.node.id
+        alive_other = False
+        for state in self.control_svc.nodes:
+            if isinstance(state, iox2.NodeState.Alive):
+                try:
+                    if state[0].id != me:
+                        alive_other = True
+                except (TypeError, IndexError, AttributeError):
+                    alive_other = True
+        if not alive_other:
+            raise OrchestratorGone("its iceoryx2 node is dead")
+
+    # ---- data helpers -------------------------------------------------------------------
+
+    def _publisher(self, svc, n):
+        return (svc.publisher_builder()
+                .initial_max_slice_len(max(1, n))
+                .max_loaned_samples(1)
+                .backpressure_strategy(iox2.BackpressureStrategy.DiscardData)
+                .create())
+
+    def _publish(self, pub, step, t, array, ctype):
+        """Sends ``array`` (len(array) elements of ``ctype``) tagged ``step`` at time ``t`` (s)."""
+        n = len(array)
+        s = pub.loan_slice_uninit(n)
+        h = s.user_header().contents
+        h.run_tag, h.step, h.time, h.count = self.tag, step, t, n
+        data = np.ascontiguousarray(array)
+        assert data.nbytes == n * ctypes.sizeof(ctype)
+        ctypes.memmove(s.payload_ptr, data.ctypes.data, data.nbytes)
+        s.assume_init().send()
+
+    def _take(self, sub, topic, sender, step, width, expected):
+        """The next sample of ``sub`` (elements of ``width`` f64) as an (n, width) numpy copy,
+        checked as the Rust side checks it: present, this run's tag, tagged ``step``, header count
+        = slice length = ``expected``, every value finite. Raises ProtocolFailure with the
+        matching code."""
+        sample = sub.receive()
+        if sample is None:
+            raise ProtocolFailure(FailCode.MISSING_DATA,
+                                  f"no {topic} sample from {sender} for step {step} (the protocol guarantees it is there)")
+        try:
+            h = sample.user_header().contents
+            n_sent = sample.header.number_of_elements  # not payload().len(): bytes in 0.10.0
+            if h.run_tag != self.tag:
+                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} belongs to another run "
+                                                           f"(run tag {h.run_tag:#x}, expected {self.tag:#x})")
+            if h.step != step:
+                raise ProtocolFailure(FailCode.WRONG_STEP,
+                                      f"{topic} sample from {sender} is tagged step {h.step}, expected step {step}")
+            if h.count != n_sent:
+                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: header says "
+                                                           f"{h.count} elements, payload has {n_sent}")
+            if n_sent != expected:
+                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: header says "
+                                                           f"{expected} elements, payload has {n_sent}")
+            buf = (ctypes.c_double * (width * n_sent)).from_address(sample.payload_ptr)
+            a = np.ctypeslib.as_array(buf).reshape(n_sent, width).copy()
+        finally:
+            sample.delete()
+        bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+        if len(bad):
+            i = int(bad[0])
+            v = a[i][~np.isfinite(a[i])][0]
+            raise ProtocolFailure(FailCode.NON_FINITE,
+                                  f"{topic} from {sender} for step {step}: element {i} is not finite ({v})")
+        return a
+
+    def close(self):
+        """Releases every port, then the node."""
+        for name in ("kin_pub", "tris_pub", "nodes_pub", "status_notifier", "status", "forces",
+                     "control_listener", "control"):
+            p = getattr(self, name, None)
+            if p is not None:
+                p.delete()
+                setattr(self, name, None)
+        for name in ("kin_svc", "forces_svc", "tris_svc", "nodes_svc", "status_ev", "status_svc",
+                     "control_ev", "control_svc"):
+            setattr(self, name, None)
+        self.node = None
+
+
+class FemPorts(Ports):
+    """The FEM role: subscribes to the forces, publishes the interface and the kinematics."""
+
+    def __init__(self, run_id):
+        self.nodes_pub = self.tris_pub = self.kin_pub = None
+        super().__init__(run_id, wire.ROLE_FEM)
+
+    def _data_subscribers(self):
+        self.forces = self.forces_svc.subscriber_builder().create()
+
+    def publish_interface(self, coords, triangles):
+        """Interface nodes (m, (n, 3)) and triangles ((T, 3) uint32), both tagged step 0, time 0."""
+        n = len(coords)
+        if triangles.size and int(triangles.max()) >= n:
+            raise ProtocolFailure(FailCode.PROTOCOL, f"interface triangle refers to node {int(triangles.max())}, "
+                                                     f"but there are only {n} nodes")
+        self.nodes_pub = self._publisher(self.nodes_svc, n)
+        self.tris_pub = self._publisher(self.tris_svc, len(triangles))
+        self._publish(self.nodes_pub, 0, 0.0, np.asarray(coords, dtype=np.float64), wire.Vec3)
+        self._publish(self.tris_pub, 0, 0.0, np.asarray(triangles, dtype=np.uint32), wire.Triangle)
+        self.kin_pub = self._publisher(self.kin_svc, n)
+        self.n_nodes = n
+
+    def publish_kinematics(self, step, t, positions, velocities):
+        """Kinematics x_k (m) and v_k (m/s), each (n, 3), tagged ``step`` = k at time t_k (s)."""
+        data = np.concatenate([positions, velocities], axis=1).astype(np.float64)
+        self._publish(self.kin_pub, step, t, data, wire.Kinematics)
+
+    def receive_forces(self, step):
+        """The forces (N, (n, 3), a copy) tagged ``step``."""
+        return self._take(self.forces, "forces", "dem", step, 3, self.n_nodes)
+

@@ -1,0 +1,756 @@
+//! End-to-end tests of the OOFEM participant (`plugins/oofem`) in the FEM seat of a real
+//! orchestrator run. The DEM seat is the test participant as a load source: it pushes every
+//! interface node with a constant force and records the kinematics it receives in
+//! `dem/kinematics.csv` (`step,time,x0,y0,z0,vx0,vy0,vz0,x1,...`); the FEM results are checked
+//! against analytic values of the method (central differences with lumped masses, and the static
+//! limit of linear tetrahedra under a uniaxial stress state).
+//!
+//! The first test to run creates the OOFEM participant's Python environment through its own
+//! launcher (pip from PyPI on a fresh machine; about a minute), as CI must.
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::Duration;
+
+use common::*;
+
+/// A file of the plugin folder.
+fn plugin(rel: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../plugins/oofem")
+        .join(rel)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// The DEM seat: the Rust test participant in its `constant_force` mode (so the DEM side of
+/// every exchange is the Rust protocol implementation, the FEM side the Python one).
+fn dem_command() -> String {
+    test_participant().to_string()
+}
+
+/// Creates the OOFEM participant's virtual environment once per test process, through the
+/// launcher (it takes an flock, so concurrent first uses are safe anyway).
+fn ensure_venv() {
+    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
+    let r = DONE.get_or_init(|| {
+        let o = Command::new(plugin("oofem-participant"))
+            .arg("--help")
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot run the launcher: {e}"))?;
+        if o.status.success() {
+            Ok(())
+        } else {
+            Err(String::from_utf8_lossy(&o.stderr).into_owned())
+        }
+    });
+    if let Err(e) = r {
+        panic!("creating the OOFEM participant's environment failed:\n{e}");
+    }
+}
+
+/// A scenario with the OOFEM participant in the FEM seat: `sim` are `[simulation]` lines, `fem`
+/// the `[fem]` lines besides `command`, `force` the DEM's constant nodal force (N).
+fn scenario(sim: &str, force: [f64; 3], fem: &str) -> String {
+    format!(
+        "[simulation]\n{sim}\n\n[dem]\ncommand = [\"{}\"]\nconstant_force = [{:?}, {:?}, {:?}]\n\n\
+         [fem]\ncommand = [\"{}\"]\n{fem}\n",
+        dem_command(),
+        force[0],
+        force[1],
+        force[2],
+        plugin("oofem-participant")
+    )
+}
+
+// ---- a structured tetrahedral box mesh, written as Gmsh 2.2 or 4.1 ---------------------------
+
+/// Box [0, size] cut into n[0] x n[1] x n[2] cubes of 6 tets each (Kuhn split along the main
+/// diagonal), with the boundary faces of each side as surfaces `xmin` ... `zmax`.
+struct BoxMesh {
+    nodes: Vec<[f64; 3]>,
+    tets: Vec<[usize; 4]>,
+    /// Outward boundary triangles of each side.
+    sides: Vec<(&'static str, Vec<[usize; 3]>)>,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+impl BoxMesh {
+    fn new(size: [f64; 3], n: [usize; 3]) -> BoxMesh {
+        let id = |i: usize, j: usize, k: usize| i + (n[0] + 1) * (j + (n[1] + 1) * k);
+        let mut nodes = Vec::new();
+        for k in 0..=n[2] {
+            for j in 0..=n[1] {
+                for i in 0..=n[0] {
+                    nodes.push([
+                        size[0] * i as f64 / n[0] as f64,
+                        size[1] * j as f64 / n[1] as f64,
+                        size[2] * k as f64 / n[2] as f64,
+                    ]);
+                }
+            }
+        }
+        let mut tets = Vec::new();
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    // corner c[a + 2b + 4d] at (i + a, j + b, k + d)
+                    let c: Vec<usize> = (0..8)
+                        .map(|m| id(i + (m & 1), j + ((m >> 1) & 1), k + ((m >> 2) & 1)))
+                        .collect();
+                    for (p, q) in [(1, 3), (3, 2), (2, 6), (6, 4), (4, 5), (5, 1)] {
+                        let mut t = [c[0], c[p], c[q], c[7]];
+                        if Self::volume_of(&nodes, t) < 0.0 {
+                            t.swap(2, 3);
+                        }
+                        tets.push(t);
+                    }
+                }
+            }
+        }
+        // Boundary faces: faces of exactly one tet, outward for a positive tet (a, b, c, d).
+        let mut count: HashMap<[usize; 3], (usize, [usize; 3])> = HashMap::new();
+        let mut order = Vec::new();
+        for &[a, b, c, d] in &tets {
+            for f in [[a, c, b], [a, b, d], [b, c, d], [a, d, c]] {
+                let mut key = f;
+                key.sort_unstable();
+                let e = count.entry(key).or_insert((0, f));
+                if e.0 == 0 {
+                    order.push(key);
+                }
+                e.0 += 1;
+            }
+        }
+        let boundary: Vec<[usize; 3]> = order
+            .iter()
+            .filter_map(|k| match count[k] {
+                (1, f) => Some(f),
+                _ => None,
+            })
+            .collect();
+        let mut sides = Vec::new();
+        for (name, axis, value) in [
+            ("xmin", 0, 0.0),
+            ("xmax", 0, size[0]),
+            ("ymin", 1, 0.0),
+            ("ymax", 1, size[1]),
+            ("zmin", 2, 0.0),
+            ("zmax", 2, size[2]),
+        ] {
+            let on = |i: usize| (nodes[i][axis] - value).abs() < 1e-12;
+            let tris = boundary
+                .iter()
+                .copied()
+                .filter(|f| f.iter().all(|&i| on(i)))
+                .collect();
+            sides.push((name, tris));
+        }
+        BoxMesh { nodes, tets, sides }
+    }
+
+    fn volume_of(nodes: &[[f64; 3]], t: [usize; 4]) -> f64 {
+        let p = t.map(|i| nodes[i]);
+        dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), sub(p[3], p[0])) / 6.0
+    }
+
+    /// Lumped nodal masses rho V / 4 summed over each node's tets (kg).
+    fn lumped_masses(&self, density: f64) -> Vec<f64> {
+        let mut m = vec![0.0; self.nodes.len()];
+        for &t in &self.tets {
+            let v = Self::volume_of(&self.nodes, t);
+            for i in t {
+                m[i] += density * v / 4.0;
+            }
+        }
+        m
+    }
+
+    fn side(&self, name: &str) -> &[[usize; 3]] {
+        &self.sides.iter().find(|s| s.0 == name).expect("side").1
+    }
+
+    /// Interface nodes as the FEM numbers them: the nodes of the chosen boundary triangles, in
+    /// ascending mesh order.
+    fn interface_nodes(&self, sides: &[&str]) -> Vec<usize> {
+        let mut v: Vec<usize> = self
+            .sides
+            .iter()
+            .filter(|s| sides.is_empty() || sides.contains(&s.0))
+            .flat_map(|s| s.1.iter().flatten().copied())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Gmsh 2.2 ASCII: physical surfaces 1..6 (the sides), physical volume 7 `body`.
+    fn msh22(&self) -> String {
+        let mut s = String::from("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n7\n");
+        for (k, (name, _)) in self.sides.iter().enumerate() {
+            s += &format!("2 {} \"{name}\"\n", k + 1);
+        }
+        s += "3 7 \"body\"\n$EndPhysicalNames\n";
+        s += &format!("$Nodes\n{}\n", self.nodes.len());
+        for (i, p) in self.nodes.iter().enumerate() {
+            s += &format!("{} {:?} {:?} {:?}\n", i + 1, p[0], p[1], p[2]);
+        }
+        let n_tri: usize = self.sides.iter().map(|s| s.1.len()).sum();
+        s += &format!("$EndNodes\n$Elements\n{}\n", n_tri + self.tets.len());
+        let mut e = 1;
+        for (k, (_, tris)) in self.sides.iter().enumerate() {
+            for t in tris {
+                s += &format!(
+                    "{e} 2 2 {} {} {} {} {}\n",
+                    k + 1,
+                    k + 1,
+                    t[0] + 1,
+                    t[1] + 1,
+                    t[2] + 1
+                );
+                e += 1;
+            }
+        }
+        for t in &self.tets {
+            s += &format!(
+                "{e} 4 2 7 1 {} {} {} {}\n",
+                t[0] + 1,
+                t[1] + 1,
+                t[2] + 1,
+                t[3] + 1
+            );
+            e += 1;
+        }
+        s + "$EndElements\n"
+    }
+
+    /// Gmsh 4.1 ASCII: one surface entity per side (physical tags 1..6), one volume (tag 7).
+    fn msh41(&self) -> String {
+        let mut s = String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n7\n");
+        for (k, (name, _)) in self.sides.iter().enumerate() {
+            s += &format!("2 {} \"{name}\"\n", k + 1);
+        }
+        s += "3 7 \"body\"\n$EndPhysicalNames\n$Entities\n0 0 6 1\n";
+        for k in 0..6 {
+            s += &format!("{} 0 0 0 1 1 1 1 {} 0\n", k + 1, k + 1);
+        }
+        s += "1 0 0 0 1 1 1 1 7 0\n$EndEntities\n";
+        let n = self.nodes.len();
+        s += &format!("$Nodes\n1 {n} 1 {n}\n3 1 0 {n}\n");
+        for i in 0..n {
+            s += &format!("{}\n", i + 1);
+        }
+        for p in &self.nodes {
+            s += &format!("{:?} {:?} {:?}\n", p[0], p[1], p[2]);
+        }
+        let n_tri: usize = self.sides.iter().map(|s| s.1.len()).sum();
+        let total = n_tri + self.tets.len();
+        s += &format!("$EndNodes\n$Elements\n7 {total} 1 {total}\n");
+        let mut e = 1;
+        for (k, (_, tris)) in self.sides.iter().enumerate() {
+            s += &format!("2 {} 2 {}\n", k + 1, tris.len());
+            for t in tris {
+                s += &format!("{e} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+                e += 1;
+            }
+        }
+        s += &format!("3 1 4 {}\n", self.tets.len());
+        for t in &self.tets {
+            s += &format!("{e} {} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1);
+            e += 1;
+        }
+        s + "$EndElements\n"
+    }
+}
+
+/// Rows of `dem/kinematics.csv`: (step, time, per node [x, y, z, vx, vy, vz]).
+fn kinematics(r: &Run) -> Vec<(u64, f64, Vec<[f64; 6]>)> {
+    r.read("dem/kinematics.csv")
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let vals: Vec<f64> = f[2..].iter().map(|x| x.parse().expect("number")).collect();
+            assert_eq!(vals.len() % 6, 0, "row length");
+            let nodes = vals
+                .chunks(6)
+                .map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]])
+                .collect();
+            (f[0].parse().unwrap(), f[1].parse().unwrap(), nodes)
+        })
+        .collect()
+}
+
+const YOUNG: f64 = 1.0e7;
+const POISSON: f64 = 0.25;
+const DENSITY: f64 = 1000.0;
+
+fn material() -> String {
+    format!("material = {{ young = {YOUNG:?}, poisson = {POISSON:?}, density = {DENSITY:?} }}")
+}
+
+/// Relative error of `got` against `want`.
+fn rel(got: f64, want: f64) -> f64 {
+    (got - want).abs() / want.abs()
+}
+
+/// Rows 0 and 1 of a free block pushed at every boundary node: x_0 = X and v = 0 exactly; x_1 - X
+/// = dt^2 F / m and v_{1/2} = dt F / m per node, m = rho V / 4 summed over the node's tets
+/// (central differences from rest with lumped masses: the stiffness does not act on u_0 = 0).
+/// The comparison loses only the digits of x - X (|X| / |u| ~ 1e3 here, so ~1e-13 relative)
+/// plus a few ulps in the mass sums and OOFEM's solve; 1e-10 leaves a margin of 1000 over that
+/// and is still far below any error of the method (a wrong factor 1/2 at the start, a
+/// consistent mass or a wrong node mapping would all be off by more than 1e-2).
+#[test]
+fn serial_first_step_from_rest_is_dt2_f_over_lumped_mass() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let dt = 1e-4;
+    let force = [3.0e3, -2.0e3, 5.0e3];
+    let text = scenario(
+        &format!("steps = 2\ndt = {dt:?}"),
+        force,
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
+            material()
+        ),
+    );
+    let r = start_with_files("oofem-first", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(0);
+    let rows = kinematics(&r);
+    assert_eq!(rows.len(), 2, "one row per DEM step");
+    let iface = mesh.interface_nodes(&[]);
+    let mass = mesh.lumped_masses(DENSITY);
+    assert!(
+        iface.len() < mesh.nodes.len(),
+        "the block must have interior nodes"
+    );
+    let (step0, step1) = (&rows[0], &rows[1]);
+    assert_eq!((step0.0, step1.0), (0, 1));
+    assert_eq!(step0.2.len(), iface.len(), "interface node count");
+    let mut worst: f64 = 0.0;
+    for (k, &a) in iface.iter().enumerate() {
+        let x = mesh.nodes[a];
+        assert_eq!(
+            step0.2[k],
+            [x[0], x[1], x[2], 0.0, 0.0, 0.0],
+            "x_0 of node {a}"
+        );
+        for c in 0..3 {
+            let u = step1.2[k][c] - x[c];
+            let want_u = dt * dt * force[c] / mass[a];
+            let want_v = dt * force[c] / mass[a];
+            worst = worst
+                .max(rel(u, want_u))
+                .max(rel(step1.2[k][3 + c], want_v));
+        }
+    }
+    println!(
+        "first step: worst relative error {worst:.3e} over {} nodes",
+        iface.len()
+    );
+    assert!(worst < 1e-10, "worst relative error {worst:e}");
+    r.assert_clean();
+}
+
+/// The parallel scheme: FEM step n uses the DEM forces of step n-1, none at step 0. So from rest
+/// x_1 = X exactly, and x_2 - X = dt^2 F / m (K u_1 = 0), with the same tolerance argument as
+/// the serial test. Checks the n-1 force tagging end to end.
+#[test]
+fn parallel_scheme_lags_the_forces_by_one_step() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let dt = 1e-4;
+    let force = [-4.0e3, 1.0e3, 2.0e3];
+    let text = scenario(
+        &format!("steps = 3\ndt = {dt:?}\nscheme = \"parallel\""),
+        force,
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
+            material()
+        ),
+    );
+    let r = start_with_files("oofem-par", &text, &[("block.msh", mesh.msh41())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(0);
+    let rows = kinematics(&r);
+    assert_eq!(rows.len(), 3);
+    let iface = mesh.interface_nodes(&[]);
+    let mass = mesh.lumped_masses(DENSITY);
+    let mut worst: f64 = 0.0;
+    for (k, &a) in iface.iter().enumerate() {
+        let x = mesh.nodes[a];
+        assert_eq!(
+            rows[1].2[k],
+            [x[0], x[1], x[2], 0.0, 0.0, 0.0],
+            "x_1 of node {a}"
+        );
+        for c in 0..3 {
+            worst = worst.max(rel(rows[2].2[k][c] - x[c], dt * dt * force[c] / mass[a]));
+        }
+    }
+    println!("parallel: worst relative error of u_2 {worst:.3e}");
+    assert!(worst < 1e-10, "worst relative error {worst:e}");
+    r.assert_clean();
+}
+
+/// Damped static limit of a bar L x W x H fixed at x = 0 under a total axial end load P.
+///
+/// Supports on the symmetry planes (u_x = 0 on x = 0, u_y = 0 on y = 0, u_z = 0 on z = 0) admit
+/// the uniaxial state u_x = sigma x / E, u_y = -nu sigma y / E, u_z = -nu sigma z / E, which
+/// linear tets represent exactly. The DEM puts the same force on each end-face node, which is
+/// not the consistent load of a uniform traction, so the end face does not stay plane; but by
+/// Betti's theorem the mean of u_x over the end face weighted by the consistent traction
+/// weights (area / 3 per triangle vertex, / A) equals P L / (E A) exactly for the static FE
+/// solution, whatever the distribution of the same total load.
+///
+/// The dynamic run approaches it under mass-proportional damping alpha = 2 omega_1 (omega_1 =
+/// pi c / 2L, the bar's first axial mode, c = sqrt(E / rho)): each mode decays at least like
+/// (1 + omega_1 t) exp(-0.85 omega_1 t) (the 0.85 covers a discrete omega_1 a few % below the
+/// continuum one, which makes that mode slightly overdamped). Run to omega_1 t = 25, the
+/// residual is below 26 exp(-21) ~ 2e-8 of the static value; the tolerance 1e-7 is that bound
+/// with a factor of 5 for the transient's initial amplitude (at most twice the static value
+/// for a step load) and round-off.
+#[test]
+fn damped_bar_reaches_the_static_end_displacement() {
+    ensure_venv();
+    let (l, w, h) = (1.0, 0.1, 0.1);
+    let mesh = BoxMesh::new([l, w, h], [10, 2, 2]);
+    let f = 10.0;
+    let end = mesh.interface_nodes(&["xmax"]);
+    let p = f * end.len() as f64;
+    let c = (YOUNG / DENSITY).sqrt();
+    let omega1 = std::f64::consts::PI * c / (2.0 * l);
+    let duration = 25.0 / omega1;
+    let text = scenario(
+        &format!("duration = {duration:?}"),
+        [f, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"bar.msh\" }}\n{}\ndamping = {:?}\n\
+             fixed = [{{ set = \"xmin\", components = \"x\" }}, {{ set = \"ymin\", components = \"y\" }}, \
+             {{ set = \"zmin\", components = \"z\" }}]\ninterface = {{ surfaces = [\"xmax\"] }}\n\
+             output = {{ displacement = [\"xmax\"] }}",
+            material(),
+            2.0 * omega1
+        ),
+    );
+    let r = start_with_files("oofem-bar", &text, &[("bar.msh", mesh.msh41())])
+        .wait(Duration::from_secs(90));
+    r.assert_code(0);
+    let rows = kinematics(&r);
+    let last = rows.last().expect("rows");
+    assert!(
+        omega1 * last.1 > 24.9,
+        "the run ended at omega_1 t = {}",
+        omega1 * last.1
+    );
+    // Consistent traction weights of the end-face nodes.
+    let area = w * h;
+    let mut weight: HashMap<usize, f64> = HashMap::new();
+    for t in mesh.side("xmax") {
+        let p3 = t.map(|i| mesh.nodes[i]);
+        let n = cross(sub(p3[1], p3[0]), sub(p3[2], p3[0]));
+        let a = 0.5 * dot(n, n).sqrt();
+        for &i in t {
+            *weight.entry(i).or_default() += a / 3.0 / area;
+        }
+    }
+    let wsum: f64 = weight.values().sum();
+    assert!((wsum - 1.0).abs() < 1e-12, "weights sum to {wsum}");
+    let mean: f64 = end
+        .iter()
+        .enumerate()
+        .map(|(k, a)| weight[a] * (last.2[k][0] - mesh.nodes[*a][0]))
+        .sum();
+    let want = p * l / (YOUNG * area);
+    println!(
+        "bar: weighted end u_x {mean:.9e} m, P L / (E A) = {want:.9e} m, relative error {:.2e}, {} steps",
+        rel(mean, want),
+        rows.len()
+    );
+    assert!(
+        rel(mean, want) < 1e-7,
+        "relative error {:e}",
+        rel(mean, want)
+    );
+    // The fext monitors (named as our FEM names them) sum the applied loads: exactly P in x (a
+    // sum of equal doubles, exact to a few ulps), nothing else.
+    let mon = r.read("fem/monitors.csv");
+    let header: Vec<&str> = mon.lines().next().unwrap().split(',').collect();
+    let last_row: Vec<f64> = mon
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let col = |name: &str| last_row[header.iter().position(|h| *h == name).expect(name)];
+    assert!(rel(col("fext_x"), p) < 1e-14, "fext_x = {}", col("fext_x"));
+    assert_eq!((col("fext_y"), col("fext_z")), (0.0, 0.0));
+    assert!(header.contains(&"xmax_ux"), "monitor names: {header:?}");
+    r.assert_clean();
+}
+
+/// `orchestrator check` runs the participant's own validation: a valid `[fem]` table passes; an
+/// unknown key and a key of our FEM that OOFEM cannot honour are refused with messages that name
+/// the file, the line and the key. No tolerance: exit codes and messages.
+#[test]
+fn bad_fem_keys_are_refused_by_check() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let files = [("block.msh", mesh.msh22())];
+    let good = format!(
+        "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
+        material()
+    );
+    let (code, _, stderr) = check_with_files(&scenario("steps = 1", [0.0; 3], &good), &files);
+    assert_eq!(code, Some(0), "valid scenario refused:\n{stderr}");
+
+    let text = scenario(
+        "steps = 1",
+        [0.0; 3],
+        &format!("{good}\nyoung_modulus = 3e9"),
+    );
+    let (code, _, stderr) = check_with_files(&text, &files);
+    assert_eq!(code, Some(2), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains("scenario.toml:12: fem.young_modulus: unknown key"),
+        "stderr:\n{stderr}"
+    );
+
+    let text = scenario(
+        "steps = 1",
+        [0.0; 3],
+        &format!("{good}\nsurface_loads = [{{ surface = \"xmax\", pressure = 1e3 }}]"),
+    );
+    let (code, _, stderr) = check_with_files(&text, &files);
+    assert_eq!(code, Some(2), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains("fem.surface_loads: surface loads (tractions, pressures) is not supported"),
+        "stderr:\n{stderr}"
+    );
+
+    let text = scenario(
+        "steps = 1",
+        [0.0; 3],
+        &format!("{good}\nfixed = [{{ set = \"nowhere\" }}]"),
+    );
+    let (code, _, stderr) = check_with_files(&text, &files);
+    assert_eq!(code, Some(2), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains("fem.fixed[0].set: no node set or surface named 'nowhere'"),
+        "stderr:\n{stderr}"
+    );
+}
+
+/// An exception raised inside OOFEM's step (through its force assembly, `inject_failure_at`)
+/// becomes Failed{Solver} at that step; the orchestrator stops the DEM and exits with code 3
+/// (participant failed) naming the participant, step and cause, and nothing is left behind. The
+/// DEM saw the kinematics of steps 0 to 3 only.
+#[test]
+fn oofem_exception_mid_run_fails_the_run_cleanly() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let text = scenario(
+        "steps = 10\ndt = 1e-4",
+        [1.0, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}\ninject_failure_at = 3",
+            material()
+        ),
+    );
+    let r = start_with_files("oofem-fail", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(3);
+    r.assert_message(&[
+        "fem participant failed at step 3 (solver error)",
+        "OOFEM step 3 raised",
+    ]);
+    assert_eq!(kinematics(&r).len(), 4);
+    r.assert_clean();
+}
+
+/// Checkpoints are not implemented by the OOFEM participant: the first Checkpoint command is
+/// answered with Failed{Unsupported} and a message saying so, and the run stops cleanly with
+/// exit 3 (participant failed). The test participant accepts checkpoints, so the refusal is the
+/// FEM's.
+#[test]
+fn checkpoint_is_refused_as_unsupported() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let text = scenario(
+        "steps = 6\ndt = 1e-4\ncheckpoint_interval = 2",
+        [1.0, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
+            material()
+        ),
+    );
+    let r = start_with_files("oofem-ckpt", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(3);
+    r.assert_message(&[
+        "fem participant failed while writing the checkpoint after 2 steps (unsupported)",
+        "checkpoints are not supported by the OOFEM participant",
+    ]);
+    r.assert_clean();
+}
+
+/// Forces tagged with the wrong step (the test DEM tags those of step 3 as step 4) are refused
+/// by the OOFEM participant's header check with the same code and message as the Rust side's
+/// (WrongStep; the orchestrator exits 6, protocol violation), and the run stops cleanly.
+#[test]
+fn wrong_force_tag_is_refused_like_the_rust_side() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let text = scenario(
+        "steps = 10\ndt = 1e-4",
+        [1.0, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
+            material()
+        ),
+    )
+    .replace("constant_force", "wrong_tag_at = 3\nconstant_force");
+    let r = start_with_files("oofem-tag", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(6);
+    r.assert_message(&[
+        "fem participant failed at step 3",
+        "forces sample from dem is tagged step 4, expected step 3",
+    ]);
+    r.assert_clean();
+}
+
+/// OOFEM's own step estimate for a mesh without supports: 2 / sqrt(max_i K_ii / M_ii) over all
+/// dofs, with K_ii = sum over the node's tets of V ((lambda + mu) g_i^2 + mu |g|^2) (g the
+/// gradient of the node's shape function) and M_ii the lumped mass.
+fn diagonal_step_estimate(mesh: &BoxMesh) -> f64 {
+    let lambda = YOUNG * POISSON / ((1.0 + POISSON) * (1.0 - 2.0 * POISSON));
+    let mu = YOUNG / (2.0 * (1.0 + POISSON));
+    let mass = mesh.lumped_masses(DENSITY);
+    let mut k = vec![[0.0; 3]; mesh.nodes.len()];
+    for &t in &mesh.tets {
+        let v = BoxMesh::volume_of(&mesh.nodes, t);
+        for a in 0..4 {
+            // grad N_a = (normal of the opposite face, towards node a) * area * 2 / (6 V)
+            let q: Vec<[f64; 3]> = (0..4)
+                .filter(|&b| b != a)
+                .map(|b| mesh.nodes[t[b]])
+                .collect();
+            let mut n = cross(sub(q[1], q[0]), sub(q[2], q[0]));
+            if dot(n, sub(mesh.nodes[t[a]], q[0])) < 0.0 {
+                n = n.map(|x| -x);
+            }
+            let g = n.map(|x| x / (6.0 * v));
+            for c in 0..3 {
+                k[t[a]][c] += v * ((lambda + mu) * g[c] * g[c] + mu * dot(g, g));
+            }
+        }
+    }
+    let max = k
+        .iter()
+        .zip(&mass)
+        .flat_map(|(kk, m)| kk.map(|x| x / m))
+        .fold(0.0, f64::max);
+    2.0 / max.sqrt()
+}
+
+/// `reduct` makes the participant report OOFEM's own estimate reduct * 2 / sqrt(max K_ii/M_ii)
+/// as its critical step; with `dt_safety = 1` the orchestrator runs exactly that step, which
+/// the time column of the kinematics shows. The test computes the estimate independently from
+/// the mesh; the two differ only by summation order, a few ulps, so 1e-12 is a wide margin.
+/// A `critical_dt` above that cap is refused at setup (OOFEM would shorten the step silently).
+#[test]
+fn reduct_uses_oofems_estimate_and_critical_dt_above_it_is_refused() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let cap = diagonal_step_estimate(&mesh);
+    let text = scenario(
+        "steps = 2\ndt_safety = 1.0",
+        [1.0, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}\nreduct = 0.5",
+            material()
+        ),
+    );
+    let r = start_with_files("oofem-reduct", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(0);
+    let rows = kinematics(&r);
+    let dt = rows[1].1;
+    println!(
+        "reduct 0.5: dt {dt:e} s, 0.5 x diagonal estimate {:e} s",
+        0.5 * cap
+    );
+    assert!(
+        rel(dt, 0.5 * cap) < 1e-12,
+        "dt {dt:e}, expected {:e}",
+        0.5 * cap
+    );
+    r.assert_clean();
+
+    let text = scenario(
+        "steps = 2",
+        [1.0, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}\ncritical_dt = {:?}",
+            material(),
+            1.01 * cap
+        ),
+    );
+    let r = start_with_files("oofem-cap", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(3);
+    r.assert_message(&[
+        "fem participant failed during setup (setup error)",
+        "is above OOFEM's own cap",
+    ]);
+    r.assert_clean();
+}
+
+/// A step at OOFEM's own diagonal estimate (reduct 1, which the OOFEM notes saw blow up) is
+/// beyond the stability limit 2/omega_max: omega_max^2 >= max K_ii/M_ii, the Rayleigh quotient
+/// of a unit vector, and the top mode of a tet mesh is spread over neighbouring nodes (on this
+/// mesh the power iteration gives a ratio of 1.31). Central differences then grow by a factor
+/// |lambda| ~ 4.6 per step (lambda + 1/lambda = 2 - (omega_max dt)^2), so the state overflows
+/// within about 500 of the 2000 steps allowed. The participant's own finiteness check must turn
+/// that into Failed{NonFinite} before anything non-finite reaches the DEM.
+#[test]
+fn divergence_is_reported_as_non_finite() {
+    ensure_venv();
+    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let cap = diagonal_step_estimate(&mesh);
+    let text = scenario(
+        "steps = 2000\ndt_safety = 1.0",
+        [1.0, 0.0, 0.0],
+        &format!(
+            "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}\ncritical_dt = {cap:?}",
+            material()
+        ),
+    );
+    let r = start_with_files("oofem-nan", &text, &[("block.msh", mesh.msh22())])
+        .wait(Duration::from_secs(60));
+    r.assert_code(3);
+    r.assert_message(&["(non-finite value)", "the step diverged"]);
+    println!("divergence: {}", r.stderr.lines().last().unwrap_or(""));
+    r.assert_clean();
+}
