@@ -1,5 +1,247 @@
-//! `dem-server`: not implemented yet (see the open issue); refuses to run.
-fn main() {
-    eprintln!("dem-server: not implemented yet");
-    std::process::exit(1);
+//! `dem-server`: the polyhedral DEM as a command-line tool.
+//!
+//! * `dem-server contact FILE.json` — one contact between two particles, printed as JSON.
+//! * `dem-server simulate CONFIG.toml --out DIR [--restart CHECKPOINT]` — a standalone DEM run (deposition,
+//!   settling) with VTU/PVD/CSV output, a final stones file and checkpoint.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use dem::config::{RunConfig, read_scenario};
+use dem::output::OutputWriter;
+use dem::single_contact::{ContactIn, evaluate};
+
+#[derive(Parser)]
+#[command(
+    name = "dem-server",
+    version,
+    about = "Polyhedral DEM for railway ballast"
+)]
+#[command(args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Option<Cmd>,
+    /// Participant mode, as the orchestrator starts it (protocol/PROTOCOL.md §1).
+    #[command(flatten)]
+    participant: protocol::cli::ParticipantArgs,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Compute one contact between two particles given in global coordinates and print it as JSON.
+    Contact {
+        /// Input JSON file.
+        file: PathBuf,
+    },
+    /// Run the DEM alone from the [dem] and [run] tables of a scenario file.
+    Simulate {
+        /// Scenario file (TOML).
+        config: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Resume from a checkpoint written by an earlier run.
+        #[arg(long)]
+        restart: Option<PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        None => participant(&cli.participant),
+        Some(Cmd::Contact { file }) => contact(&file),
+        Some(Cmd::Simulate {
+            config,
+            out,
+            restart,
+            quiet,
+        }) => simulate(&config, &out, restart.as_deref(), quiet),
+    };
+    match r {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // The library's messages already include their causes; print the context chain without repeats.
+            let mut msg = String::new();
+            for cause in e.chain() {
+                let c = cause.to_string();
+                if !msg.contains(&c) {
+                    if !msg.is_empty() {
+                        msg.push_str(": ");
+                    }
+                    msg.push_str(&c);
+                }
+            }
+            eprintln!("error: {msg}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn contact(file: &Path) -> Result<()> {
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("{}: cannot read", file.display()))?;
+    let input: ContactIn = serde_json::from_str(&text)
+        .with_context(|| format!("{}: invalid contact input", file.display()))?;
+    let out = evaluate(&input).with_context(|| format!("{}", file.display()))?;
+    println!("{}", serde_json::to_string(&out)?);
+    Ok(())
+}
+
+fn simulate(config: &Path, out: &Path, restart: Option<&Path>, quiet: bool) -> Result<()> {
+    let file = read_scenario(config)?;
+    let ctx = || format!("{}", config.display());
+    let dem_cfg = file
+        .dem
+        .with_context(|| format!("{}: no [dem] table", ctx()))?;
+    let run: RunConfig = file
+        .run
+        .with_context(|| format!("{}: no [run] table (duration or steps)", ctx()))?;
+    if let Some(n) = dem_cfg.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot set up the thread pool")?;
+    }
+    let base = config.parent().unwrap_or(Path::new("."));
+    let mut scene = dem_cfg.build(base).with_context(ctx)?;
+    if let Some(ck) = restart {
+        let bytes = std::fs::read(ck)
+            .with_context(|| format!("{}: cannot read checkpoint", ck.display()))?;
+        scene
+            .restore_state(&bytes)
+            .with_context(|| format!("{}", ck.display()))?;
+    }
+    if scene.bodies.is_empty() {
+        bail!(
+            "{}: the scene has no stones ([dem.ballast] or stones_file)",
+            ctx()
+        );
+    }
+    let crit = scene.critical_dt();
+    let dt = match run.dt {
+        Some(dt) if dt > 0.0 => {
+            if dt > crit {
+                tracing::warn!(dt, critical = crit, "[run] dt exceeds the critical step");
+            }
+            dt
+        }
+        Some(dt) => bail!("{}: [run] dt = {dt} must be > 0", ctx()),
+        None => run.dt_factor * crit,
+    };
+    let steps = match (run.steps, run.duration) {
+        (Some(n), None) => n,
+        (None, Some(t)) if t > 0.0 => (t / dt).ceil() as u64,
+        _ => bail!(
+            "{}: [run] needs exactly one of 'steps' or 'duration' (> 0)",
+            ctx()
+        ),
+    };
+    let every = match run.output_interval {
+        Some(t) if t > 0.0 => ((t / dt).round() as u64).max(1),
+        Some(t) => bail!("{}: [run] output_interval = {t} must be > 0", ctx()),
+        None => (steps / 20).max(1),
+    };
+    tracing::info!(
+        stones = scene.bodies.len(),
+        dt,
+        critical = crit,
+        steps,
+        margin = scene.margin,
+        "starting"
+    );
+    let mut writer = OutputWriter::new(out)?;
+    writer.write(&scene)?;
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(steps)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let t0 = Instant::now();
+    for k in 1..=steps {
+        scene.step(dt);
+        if k % every == 0 || k == steps {
+            writer.write(&scene)?;
+            let m = scene.monitors();
+            bar.set_message(format!(
+                "t={:.4}s KE={:.3e}J contacts={}",
+                m.time, m.kinetic_energy, m.n_contacts
+            ));
+            if !m.kinetic_energy.is_finite() {
+                bail!(
+                    "step {k}: kinetic energy is not finite (unstable: dt = {dt} s, critical {crit} s)"
+                );
+            }
+        }
+        if run.checkpoint_every > 0 && k % run.checkpoint_every == 0 {
+            cosim_io::write_atomic(&out.join("checkpoint.bin"), &scene.save_state())?;
+        }
+        bar.inc(1);
+    }
+    bar.finish();
+    let wall = t0.elapsed().as_secs_f64();
+    cosim_io::write_atomic(&out.join("checkpoint.bin"), &scene.save_state())?;
+    dem::stones_file::save(&scene, &out.join("stones.json"))?;
+    let m = scene.monitors();
+    tracing::info!(
+        steps,
+        wall_s = wall,
+        stone_steps_per_s = steps as f64 * scene.bodies.len() as f64 / wall,
+        kinetic_energy = m.kinetic_energy,
+        contacts = m.n_contacts,
+        outside = m.outside,
+        "done"
+    );
+    Ok(())
+}
+
+/// Participant mode: `--run ID --role dem --config SCENARIO --out DIR`, or `--check`.
+fn participant(args: &protocol::cli::ParticipantArgs) -> Result<()> {
+    use protocol::cli::Mode;
+    if !args.given() {
+        bail!(
+            "give a subcommand (see --help), or the participant arguments --run/--role/--config/--out"
+        );
+    }
+    match args.mode(protocol::Role::Dem).map_err(anyhow::Error::msg)? {
+        Mode::Check { config } => {
+            let file = read_scenario(&config)?;
+            let cfg = file
+                .dem
+                .with_context(|| format!("{}: missing [dem] table", config.display()))?;
+            let base = config.parent().unwrap_or(Path::new("."));
+            let scene = cfg.build(base)?;
+            eprintln!(
+                "{}: [dem] ok: {} stones, critical dt {:e} s",
+                config.display(),
+                scene.bodies.len(),
+                scene.critical_dt()
+            );
+            Ok(())
+        }
+        Mode::Run { run, config, out } => {
+            let announce =
+                protocol::participant::Announce::new("dem-server", env!("CARGO_PKG_VERSION"));
+            let mut solver = dem::server::DemParticipant::new(&config, &out);
+            protocol::driver::run_dem(&run, &announce, &mut solver)
+                .map_err(|e| anyhow::anyhow!("{e}"))
+        }
+    }
 }

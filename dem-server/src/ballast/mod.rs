@@ -1,0 +1,4 @@
+//! Ballast: grading curves and random stone generation.
+
+pub mod generator;
+pub mod grading;

@@ -1,0 +1,300 @@
+//! Configuration: the `[dem]` table of a scenario file (and the `[run]` table of standalone runs), and building
+//! a scene from it.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use serde::Deserialize;
+
+use crate::ballast::generator::{StoneSpec, lattice_placements, random_stones};
+use crate::ballast::grading::Grading;
+use crate::contact::Material;
+use crate::error::{DemError, Result};
+use crate::scene::{Container, Scene};
+use crate::wall::{Wall, box_walls};
+
+/// A whole scenario file as the DEM sees it: its own `[dem]` table, the standalone `[run]` table, and the other
+/// participants' tables kept opaque.
+#[derive(Debug, Deserialize)]
+pub struct ScenarioFile {
+    pub dem: Option<DemConfig>,
+    pub run: Option<RunConfig>,
+    pub simulation: Option<toml::Value>,
+    pub fem: Option<toml::Value>,
+    pub coupling: Option<toml::Value>,
+}
+
+/// The `[dem]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemConfig {
+    /// Orchestrator key (command line of the participant); ignored here.
+    #[serde(default)]
+    pub command: Option<Vec<String>>,
+    /// Orchestrator key (solver name); ignored here.
+    #[serde(default)]
+    pub solver: Option<String>,
+    /// Gravity (m/s²). Default [0, 0, −9.81].
+    #[serde(default = "default_gravity")]
+    pub gravity: [f64; 3],
+    /// Cundall local damping λ in [0, 1). Default 0.2 (YADE's).
+    #[serde(default = "default_damping")]
+    pub damping: f64,
+    /// Broad-phase margin (m). Default: 0.1 × the smallest stone's circumscribed radius.
+    #[serde(default)]
+    pub margin: Option<f64>,
+    /// Worker threads (rayon). Default: rayon's choice (all cores).
+    #[serde(default)]
+    pub threads: Option<usize>,
+    /// FEM prism thickness relative to √(2·triangle area). Default 0.5.
+    #[serde(default = "default_thickness")]
+    pub fem_thickness_factor: f64,
+    /// Material of the FEM particles (name from `materials`). Default: the first material.
+    #[serde(default)]
+    pub fem_material: Option<String>,
+    /// Particle groups (at least one).
+    pub materials: Vec<Material>,
+    /// A box container (walls on its faces).
+    #[serde(default)]
+    pub container: Option<ContainerConfig>,
+    /// Extra infinite walls.
+    #[serde(default)]
+    pub walls: Vec<WallConfig>,
+    /// Random ballast to generate.
+    #[serde(default)]
+    pub ballast: Option<BallastConfig>,
+    /// Stones file to load (format in FORMATS.md), relative to the scenario file's folder.
+    #[serde(default)]
+    pub stones_file: Option<PathBuf>,
+}
+
+fn default_gravity() -> [f64; 3] {
+    [0.0, 0.0, -9.81]
+}
+fn default_damping() -> f64 {
+    0.2
+}
+fn default_thickness() -> f64 {
+    0.5
+}
+
+/// `[dem.container]`: the box [lo, hi] (m).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContainerConfig {
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+    /// No lid. Default true.
+    #[serde(default = "yes")]
+    pub open_top: bool,
+    /// Material name. Default: the first material.
+    #[serde(default)]
+    pub material: Option<String>,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// `[[dem.walls]]`: an infinite wall through `point` (m) with `normal` pointing into the domain.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallConfig {
+    pub point: [f64; 3],
+    pub normal: [f64; 3],
+    #[serde(default)]
+    pub material: Option<String>,
+}
+
+/// `[dem.ballast]`: random stones placed on a lattice in the container (or `region`) for deposition.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BallastConfig {
+    /// Number of stones.
+    pub count: usize,
+    /// Random seed. Default 1.
+    #[serde(default = "one")]
+    pub seed: u64,
+    /// Material name. Default: the first material.
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Mean elongation I/L (default 0.7) and half spread (default 0.1).
+    #[serde(default = "default_e")]
+    pub elongation: f64,
+    #[serde(default = "default_spread")]
+    pub elongation_spread: f64,
+    /// Mean flatness S/I (default 0.65) and half spread (default 0.1).
+    #[serde(default = "default_f")]
+    pub flatness: f64,
+    #[serde(default = "default_spread")]
+    pub flatness_spread: f64,
+    /// Grading: [[sieve size (m), fraction passing by mass (0..1)], …]. Default EN 13450 31.5/50.
+    #[serde(default)]
+    pub grading: Option<Vec<[f64; 2]>>,
+    /// Region [lo, hi] (m) whose horizontal extent receives the lattice. Default: the container.
+    #[serde(default)]
+    pub region: Option<[[f64; 3]; 2]>,
+}
+
+fn one() -> u64 {
+    1
+}
+fn default_e() -> f64 {
+    0.7
+}
+fn default_f() -> f64 {
+    0.65
+}
+fn default_spread() -> f64 {
+    0.1
+}
+
+/// `[run]`: standalone run control.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Simulated time (s) to run (from the restart time when resuming); or give `steps`.
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// Number of steps; or give `duration`.
+    #[serde(default)]
+    pub steps: Option<u64>,
+    /// Time step (s). Default: `dt_factor` × the critical step.
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// Multiplier of the critical step when `dt` is absent. Default 1 (the critical step has its own safety).
+    #[serde(default = "unit")]
+    pub dt_factor: f64,
+    /// Output interval (s) for VTU/CSV. Default: 20 outputs over the run.
+    #[serde(default)]
+    pub output_interval: Option<f64>,
+    /// Write a checkpoint every this many steps (0 = only at the end). Default 0.
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+fn unit() -> f64 {
+    1.0
+}
+
+/// Reads a scenario file; errors name the file, and toml's messages keep the line, column and key path.
+pub fn read_scenario(path: &Path) -> Result<ScenarioFile> {
+    let text = std::fs::read_to_string(path).map_err(|source| DemError::Io {
+        path: path.into(),
+        source,
+    })?;
+    toml::from_str(&text).map_err(|e| DemError::Format {
+        path: path.into(),
+        message: e.to_string(),
+    })
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::from(a)
+}
+
+impl DemConfig {
+    fn material(&self, scene: &Scene, name: &Option<String>, key: &str) -> Result<u32> {
+        match name {
+            None => Ok(0),
+            Some(n) => scene
+                .material_index(n)
+                .ok_or_else(|| DemError::Config(format!("[dem] {key}: unknown material '{n}'"))),
+        }
+    }
+
+    /// Builds the scene: materials, walls, container, stones (loaded or generated). `base` is the folder of the
+    /// scenario file, for relative paths.
+    pub fn build(&self, base: &Path) -> Result<Scene> {
+        if !(0.0..1.0).contains(&self.damping) {
+            return Err(DemError::Config(format!(
+                "[dem] damping = {} must be in [0, 1)",
+                self.damping
+            )));
+        }
+        if !(self.fem_thickness_factor > 0.0) {
+            return Err(DemError::Config(
+                "[dem] fem_thickness_factor must be > 0".into(),
+            ));
+        }
+        let mut scene = Scene::new(self.materials.clone(), v3(self.gravity), self.damping, 0.0)?;
+        scene.fem_thickness_factor = self.fem_thickness_factor;
+        if let Some(c) = &self.container {
+            let m = self.material(&scene, &c.material, "container.material")?;
+            let (lo, hi) = (v3(c.lo), v3(c.hi));
+            if !(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z) {
+                return Err(DemError::Config(
+                    "[dem.container] lo must be below hi on every axis".into(),
+                ));
+            }
+            for w in box_walls(lo, hi, c.open_top, m) {
+                scene.add_wall(w);
+            }
+            scene.container = Some(Container {
+                lo,
+                hi,
+                open_top: c.open_top,
+            });
+        }
+        for (k, w) in self.walls.iter().enumerate() {
+            let m = self.material(&scene, &w.material, &format!("walls[{k}].material"))?;
+            if !(v3(w.normal).norm() > 0.0) {
+                return Err(DemError::Config(format!("[dem] walls[{k}].normal is zero")));
+            }
+            scene.add_wall(Wall::new(v3(w.point), v3(w.normal), m));
+        }
+        if let Some(f) = &self.stones_file {
+            let path = base.join(f);
+            crate::stones_file::load(&mut scene, &path)?;
+        }
+        if let Some(b) = &self.ballast {
+            let m = self.material(&scene, &b.material, "ballast.material")?;
+            let grading = match &b.grading {
+                Some(g) => Grading {
+                    points: g.iter().map(|p| (p[0], p[1])).collect(),
+                },
+                None => Grading::en13450_31_5_50(),
+            };
+            grading.validate("[dem.ballast] grading")?;
+            let spec = StoneSpec {
+                grading,
+                elongation: b.elongation,
+                elongation_spread: b.elongation_spread,
+                flatness: b.flatness,
+                flatness_spread: b.flatness_spread,
+            };
+            let (lo, hi) = match (b.region, &self.container) {
+                (Some(r), _) => (v3(r[0]), v3(r[1])),
+                (None, Some(c)) => (v3(c.lo), v3(c.hi)),
+                (None, None) => {
+                    return Err(DemError::Config(
+                        "[dem.ballast] needs a region or a [dem.container]".into(),
+                    ));
+                }
+            };
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(b.seed);
+            let stones = random_stones(&mut rng, &spec, b.count)?;
+            let places = lattice_placements(&mut rng, &stones, lo, hi);
+            for (s, p) in stones.into_iter().zip(places) {
+                scene.add_body(s, p, m);
+            }
+        }
+        scene.margin = match self.margin {
+            Some(m) if m > 0.0 => m,
+            Some(m) => return Err(DemError::Config(format!("[dem] margin = {m} must be > 0"))),
+            None => {
+                0.1 * scene
+                    .shapes
+                    .iter()
+                    .map(|s| s.radius)
+                    .fold(f64::INFINITY, f64::min)
+                    .min(0.1)
+            }
+        };
+        if let Some(name) = &self.fem_material {
+            scene.fem_material = self.material(&scene, &Some(name.clone()), "fem_material")?;
+        }
+        Ok(scene)
+    }
+}

@@ -1,0 +1,266 @@
+//! Narrow phase: intersection polyhedron of a placed convex polyhedron A with the half-spaces of B, its volume,
+//! centroid and contact normal.
+//!
+//! Computation happens in A's local frame (origin at A's centroid), which keeps coordinates of the size of the
+//! particles whatever their position in the scene and saves rotating A's vertices.
+//!
+//! Normal (A → B), in this order of precedence:
+//! 1. no shared coplanar face: the least-squares plane of the visible edges (A face meets B face), Eliáš/YADE;
+//! 2. shared coplanar faces present (flush aligned stones): the exact normal of the largest A face if the
+//!    largest B face is anti-parallel to it (face-to-face contact); deterministic, no rounding-dependent labels;
+//! 3. otherwise, or when the fit is degenerate (collinear or isotropic edges): the area vector
+//!    S = Σ_A a·n − Σ_B a·n over the overlap's faces (zero-sum surfaces, e.g. inclusion, fall through);
+//! 4. the centre line x_B − x_A, then +z.
+//!
+//! The sign is chosen so that n·S ≥ 0 (or n·(x_B − x_A) ≥ 0 when S vanishes). Walls and FEM prisms use a fixed
+//! normal instead (the wall normal; the triangle's inward normal, since the prism's only real face is the
+//! triangle and the visible edges lie in its plane).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::geom::Polyhedron;
+use crate::geom::clip::{ClipOutcome, ClipPoly, is_b, label_b};
+use crate::geom::normal::SegmentFit;
+
+/// A polyhedron placed in the world: local point p is at `rot * p + pos`.
+#[derive(Clone, Copy)]
+pub struct Placed<'a> {
+    pub shape: &'a Polyhedron,
+    pub pos: Vector3<f64>,
+    pub rot: Matrix3<f64>,
+}
+
+/// Geometry of one contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactGeom {
+    /// Overlap volume (m³).
+    pub volume: f64,
+    /// Centroid of the overlap (world, m): the point of action.
+    pub centroid: Vector3<f64>,
+    /// Unit contact normal, from A to B (world).
+    pub normal: Vector3<f64>,
+    /// Area (m²) of the overlap projected on the normal plane, = dV/dδ for a rigid approach along n.
+    pub area: f64,
+}
+
+/// How the normal is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NormalRule {
+    /// Least-squares plane of the visible edges (Eliáš), with deterministic fall-backs.
+    VisibleEdges,
+    /// A fixed normal (walls, FEM triangles): given in world coordinates, from A to B.
+    Fixed,
+}
+
+/// Relative tolerance of vertex/plane snapping, times A's circumscribed radius.
+pub const SNAP_REL: f64 = 1e-12;
+
+/// Reusable buffers of the narrow phase (one per thread).
+#[derive(Default, Clone, Debug)]
+pub struct Scratch {
+    pub poly: ClipPoly,
+    planes: Vec<(Vector3<f64>, f64)>,
+    order: Vec<u32>,
+}
+
+impl Scratch {
+    fn load_a(&mut self, a: &Placed, cull: Option<(&Vector3<f64>, f64, f64)>) {
+        let s = a.shape;
+        self.poly.load(
+            s.vertices.iter().copied(),
+            &s.face_start,
+            &s.face_verts,
+            &s.face_nbr,
+            s.normals.iter().copied(),
+            cull,
+        );
+    }
+}
+
+/// Contact of two polyhedra, or `None` when they do not overlap.
+pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<ContactGeom> {
+    let rel = b.pos - a.pos;
+    if rel.norm() > a.shape.radius + b.shape.radius {
+        return None;
+    }
+    // Work in A's local frame: B's planes are rotated by R_Aᵀ R_B, A's vertices are used as stored.
+    let rel_l = a.rot.transpose() * rel;
+    let r_ab = a.rot.transpose() * b.rot;
+    scratch.planes.clear();
+    for (n, d) in b.shape.normals.iter().zip(&b.shape.offsets) {
+        let nl = r_ab * n;
+        scratch.planes.push((nl, d + nl.dot(&rel_l)));
+    }
+    let planes = std::mem::take(&mut scratch.planes);
+    let g = clip_by_planes(
+        a,
+        &planes,
+        scratch,
+        rel_l,
+        NormalRule::VisibleEdges,
+        Vector3::zeros(),
+    );
+    scratch.planes = planes;
+    let g = g?;
+    (g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9)).then_some(g)
+}
+
+/// Contact of polyhedron A with the convex region {x : nⱼ·x ≤ dⱼ} given by world-frame planes (walls, FEM
+/// prisms). `normal` is the fixed A→B normal when `rule` is `Fixed`; `b_point` is a point inside B (world).
+pub fn poly_planes(
+    a: &Placed,
+    planes: &[(Vector3<f64>, f64)],
+    b_point: Vector3<f64>,
+    rule: NormalRule,
+    normal: Vector3<f64>,
+    scratch: &mut Scratch,
+) -> Option<ContactGeom> {
+    let rt = a.rot.transpose();
+    scratch.planes.clear();
+    scratch
+        .planes
+        .extend(planes.iter().map(|(n, d)| (rt * n, d - n.dot(&a.pos))));
+    let planes = std::mem::take(&mut scratch.planes);
+    let g = clip_by_planes(
+        a,
+        &planes,
+        scratch,
+        rt * (b_point - a.pos),
+        rule,
+        rt * normal,
+    );
+    scratch.planes = planes;
+    g
+}
+
+/// Core: clips A (loaded in its local frame) by `planes` (same frame) and evaluates the geometry; the result is
+/// returned in the world frame.
+fn clip_by_planes(
+    a: &Placed,
+    planes: &[(Vector3<f64>, f64)],
+    scratch: &mut Scratch,
+    b_rel: Vector3<f64>,
+    rule: NormalRule,
+    fixed_normal: Vector3<f64>,
+) -> Option<ContactGeom> {
+    let r = a.shape.radius;
+    let eps = SNAP_REL * r;
+    // Planes that cannot cut A's bounding sphere are skipped; one that has the whole sphere outside separates.
+    if planes.iter().any(|(_, d)| -d > r + eps) {
+        return None;
+    }
+    // The deepest-cutting plane (smallest offset from A's centre) goes first: it removes most of A, so the
+    // later clips work on a small polyhedron. The others follow in index order (deterministic).
+    scratch.order.clear();
+    let first =
+        (0..planes.len()).min_by(|&i, &j| planes[i].1.total_cmp(&planes[j].1).then(i.cmp(&j)));
+    if let Some(f) = first {
+        scratch.order.push(f as u32);
+        scratch.order.extend(
+            (0..planes.len() as u32)
+                .filter(|&j| j as usize != f && planes[j as usize].1 <= r + eps),
+        );
+    }
+    let mut loaded = false;
+    for k in 0..scratch.order.len() {
+        let j = scratch.order[k] as usize;
+        let (n, d) = &planes[j];
+        if *d > r + eps {
+            continue;
+        }
+        if !loaded {
+            scratch.load_a(a, Some((n, *d, eps)));
+            loaded = true;
+        }
+        if scratch.poly.clip(n, *d, label_b(j as u32), eps) == ClipOutcome::Empty {
+            return None;
+        }
+    }
+    if !loaded {
+        // A lies strictly inside every plane's sphere test: A is entirely inside B.
+        scratch.load_a(a, None);
+    }
+    let p = &scratch.poly;
+    // Area vector from A to B: A's faces of the overlap face outwards of A (towards B), B's faces towards A.
+    let mut s_ab = Vector3::zeros();
+    let mut any_shared = false;
+    let mut area_sum = 0.0;
+    // Largest non-shared face of each particle (area, unit normal), for shared-coplanar configurations.
+    let mut big_a = (0.0, Vector3::zeros());
+    let mut big_b = (0.0, Vector3::zeros());
+    let (volume, c_rel) = p.integrals(|f, av| {
+        if f.shared {
+            any_shared = true;
+            return;
+        }
+        let ar = av.norm();
+        area_sum += ar;
+        let big = if is_b(f.label) {
+            &mut big_b
+        } else {
+            &mut big_a
+        };
+        if ar > big.0 {
+            *big = (ar, f.normal);
+        }
+        if is_b(f.label) {
+            s_ab -= av
+        } else {
+            s_ab += av
+        }
+    });
+    if !(volume > 0.0) || !volume.is_finite() || !c_rel.iter().all(|x| x.is_finite()) {
+        return None;
+    }
+    // When one particle lies inside the other the overlap is bounded by one particle only and S cancels to
+    // round-off: treat it as zero then (relative 1e-9 of the total area), and use the centre line instead.
+    if s_ab.norm() <= 1e-9 * area_sum {
+        s_ab = Vector3::zeros();
+    }
+    let dir_hint = if s_ab.norm() > 0.0 { s_ab } else { b_rel };
+    let mut n = match rule {
+        NormalRule::Fixed => fixed_normal,
+        NormalRule::VisibleEdges => {
+            // Shared coplanar faces make the visible edges depend on which side they are counted for, so the
+            // fit is not used there: if the largest A and B faces are anti-parallel (face-to-face contact) the
+            // normal is exactly theirs, otherwise the area vector below decides.
+            let ls = if any_shared {
+                (big_a.0 > 0.0 && big_b.0 > 0.0 && big_a.1.dot(&big_b.1) < -1.0 + 1e-9)
+                    .then_some(big_a.1)
+            } else {
+                visible_edge_normal(p, c_rel)
+            };
+            ls.or_else(|| s_ab.try_normalize(0.0))
+                .or_else(|| b_rel.try_normalize(0.0))
+                .unwrap_or_else(Vector3::z)
+        }
+    };
+    if rule == NormalRule::VisibleEdges && n.dot(&dir_hint) < 0.0 {
+        n = -n;
+    }
+    let area = 0.5 * s_ab.dot(&n).abs();
+    Some(ContactGeom {
+        volume,
+        centroid: a.rot * c_rel + a.pos,
+        normal: a.rot * n,
+        area,
+    })
+}
+
+/// Least-squares normal of the edges where a face of A meets a face of B.
+fn visible_edge_normal(p: &ClipPoly, c: Vector3<f64>) -> Option<Vector3<f64>> {
+    let mut fit = SegmentFit::default();
+    for f in &p.faces {
+        if is_b(f.label) {
+            continue;
+        }
+        let l = p.face_corners(f);
+        for k in 0..l.len() {
+            if is_b(l[k].nbr) {
+                let q = l[(k + 1) % l.len()].v;
+                fit.add(p.verts[l[k].v as usize] - c, p.verts[q as usize] - c);
+            }
+        }
+    }
+    fit.normal(1e-9)
+}

@@ -1,0 +1,416 @@
+//! The DEM scene: bodies, walls, FEM particles, persistent pairs, and the time step.
+
+use std::cell::RefCell;
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::broad::{Aabb, sweep_and_prune};
+use crate::contact::geometry::Scratch;
+use crate::contact::material::{Material, PairMaterial, combine};
+use crate::dynamics::integrator::advance;
+use crate::dynamics::{Body, Motion};
+use crate::error::{DemError, Result};
+use crate::fem_surface::FemSurface;
+use crate::geom::{Placement, Polyhedron};
+use crate::interaction::{Other, Pair, World, evaluate, merge_pairs};
+use crate::wall::Wall;
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = RefCell::new(Scratch::default());
+}
+
+/// Axis-aligned container used for the "stones outside" monitor.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Container {
+    pub lo: Vector3<f64>,
+    pub hi: Vector3<f64>,
+    pub open_top: bool,
+}
+
+/// Safety factor of [`Scene::critical_dt`].
+pub const DT_SAFETY: f64 = 0.2;
+
+/// The complete state of a DEM simulation (everything a checkpoint needs).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Scene {
+    pub shapes: Vec<Polyhedron>,
+    pub bodies: Vec<Body>,
+    pub materials: Vec<Material>,
+    pub walls: Vec<Wall>,
+    pub fem: FemSurface,
+    /// Thickness of FEM prisms relative to √(2·area).
+    pub fem_thickness_factor: f64,
+    /// Material group of the FEM particles.
+    pub fem_material: u32,
+    /// Gravity (m/s²).
+    pub gravity: Vector3<f64>,
+    /// Cundall local damping λ (0 = none).
+    pub damping: f64,
+    /// Broad-phase margin (m).
+    pub margin: f64,
+    pub container: Option<Container>,
+    /// Current time (s) and step count.
+    pub time: f64,
+    pub step_count: u64,
+    pub pairs: Vec<Pair>,
+    pair_mat: Vec<PairMaterial>,
+    build_pos: Vec<Vector3<f64>>,
+    build_ori: Vec<UnitQuaternion<f64>>,
+    fem_build_pos: Vec<Vector3<f64>>,
+    built: bool,
+    /// Contact force and torque on each body during the last step (N, N·m).
+    pub forces: Vec<Vector3<f64>>,
+    pub torques: Vec<Vector3<f64>>,
+    /// Number of broad-phase rebuilds so far.
+    pub rebuilds: u64,
+}
+
+impl Scene {
+    /// An empty scene with the given materials (at least one).
+    pub fn new(
+        materials: Vec<Material>,
+        gravity: Vector3<f64>,
+        damping: f64,
+        margin: f64,
+    ) -> Result<Scene> {
+        if materials.is_empty() {
+            return Err(DemError::Config("at least one material is needed".into()));
+        }
+        for m in &materials {
+            m.validate("materials").map_err(DemError::Config)?;
+        }
+        let mut s = Scene {
+            shapes: Vec::new(),
+            bodies: Vec::new(),
+            materials,
+            walls: Vec::new(),
+            fem: FemSurface::default(),
+            fem_thickness_factor: 0.5,
+            fem_material: 0,
+            gravity,
+            damping,
+            margin,
+            container: None,
+            time: 0.0,
+            step_count: 0,
+            pairs: Vec::new(),
+            pair_mat: Vec::new(),
+            build_pos: Vec::new(),
+            build_ori: Vec::new(),
+            fem_build_pos: Vec::new(),
+            built: false,
+            forces: Vec::new(),
+            torques: Vec::new(),
+            rebuilds: 0,
+        };
+        s.update_pair_materials();
+        Ok(s)
+    }
+
+    fn update_pair_materials(&mut self) {
+        let n = self.materials.len();
+        self.pair_mat = (0..n * n)
+            .map(|k| combine(&self.materials[k / n], &self.materials[k % n]))
+            .collect();
+    }
+
+    /// Index of the material called `name`.
+    pub fn material_index(&self, name: &str) -> Option<u32> {
+        self.materials
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| i as u32)
+    }
+
+    /// Adds a stone with the given shape (principal frame), placement and material; returns its index.
+    pub fn add_body(&mut self, shape: Polyhedron, place: Placement, material: u32) -> u32 {
+        let rho = self.materials[material as usize].density;
+        let mut b = Body::new(
+            self.shapes.len() as u32,
+            material,
+            rho,
+            shape.volume,
+            shape.inertia,
+        );
+        b.pos = place.centroid;
+        b.ori = place.rotation;
+        self.shapes.push(shape);
+        self.bodies.push(b);
+        self.built = false;
+        (self.bodies.len() - 1) as u32
+    }
+
+    /// Adds a wall.
+    pub fn add_wall(&mut self, w: Wall) {
+        self.walls.push(w);
+        self.built = false;
+    }
+
+    /// Creates the FEM particles from the interface (see [`FemSurface`]).
+    pub fn set_fem_surface(
+        &mut self,
+        reference_positions: &[[f64; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<()> {
+        self.fem = FemSurface::new(
+            reference_positions,
+            triangles,
+            self.fem_thickness_factor,
+            self.fem_material,
+        )?;
+        self.pairs.retain(|p| !matches!(p.other, Other::Tri(_)));
+        self.built = false;
+        Ok(())
+    }
+
+    /// Moves and reshapes the FEM particles.
+    pub fn set_fem_kinematics(
+        &mut self,
+        positions: &[[f64; 3]],
+        velocities: &[[f64; 3]],
+    ) -> Result<()> {
+        self.fem.set_kinematics(positions, velocities)
+    }
+
+    /// Force by the stones on each FEM node during the last step (N, world frame).
+    pub fn fem_nodal_forces(&self, out: &mut [[f64; 3]]) -> Result<()> {
+        if out.len() != self.fem.nodal_forces.len() {
+            return Err(DemError::Size(format!(
+                "{} slots for {} FEM nodes",
+                out.len(),
+                self.fem.nodal_forces.len()
+            )));
+        }
+        for (o, f) in out.iter_mut().zip(&self.fem.nodal_forces) {
+            *o = [f.x, f.y, f.z];
+        }
+        Ok(())
+    }
+
+    /// Largest stable step (s): 0.2·min over free stones of √(m/K) (translation), √(I_min/(K·r²)) (rotation
+    /// about the weakest principal axis with the lever arm r = circumscribed radius) and √(m/ks), where
+    /// K = kn·A_max is the face-on stiffness of the stone's largest face against the stiffest partner material.
+    /// The factor 0.2 (ω·dt ≤ 0.2, ~30 steps per period) leaves room for several simultaneous contacts
+    /// (leap-frog is stable up to ω·dt = 2). `f64::INFINITY` when no stone is free.
+    pub fn critical_dt(&self) -> f64 {
+        let n = self.materials.len();
+        let mut dt = f64::INFINITY;
+        for b in self.bodies.iter().filter(|b| b.motion == Motion::Free) {
+            let i = b.material as usize;
+            let (kn, ks) = (0..n).fold((0.0f64, 0.0f64), |(a, c), j| {
+                let p = &self.pair_mat[i * n + j];
+                (a.max(p.kn), c.max(p.ks))
+            });
+            let shape = &self.shapes[b.shape as usize];
+            let k = kn * shape.max_face_area();
+            let r = shape.radius;
+            dt = dt
+                .min((b.mass / k).sqrt())
+                .min((b.inertia.min() / (k * r * r)).sqrt());
+            if ks > 0.0 {
+                dt = dt
+                    .min((b.mass / ks).sqrt())
+                    .min((b.inertia.min() / (ks * r * r)).sqrt());
+            }
+        }
+        DT_SAFETY * dt
+    }
+
+    fn needs_rebuild(&self) -> bool {
+        if !self.built
+            || self.build_pos.len() != self.bodies.len()
+            || self.fem_build_pos.len() != self.fem.positions.len()
+        {
+            return true;
+        }
+        let half = 0.5 * self.margin;
+        let bodies_moved = self.bodies.iter().enumerate().any(|(i, b)| {
+            let r = self.shapes[b.shape as usize].radius;
+            (b.pos - self.build_pos[i]).norm() + r * b.ori.angle_to(&self.build_ori[i]) > half
+        });
+        bodies_moved
+            || self
+                .fem
+                .positions
+                .iter()
+                .zip(&self.fem_build_pos)
+                .any(|(p, q)| (p - q).norm() > half)
+    }
+
+    /// Rebuilds the pair list (keeping the state of surviving pairs).
+    pub fn rebuild_pairs(&mut self) {
+        let nb = self.bodies.len();
+        let m = self.margin;
+        let mut boxes: Vec<Aabb> = self
+            .bodies
+            .par_iter()
+            .map(|b| {
+                let r = b.rot();
+                Aabb::of_points(
+                    self.shapes[b.shape as usize]
+                        .vertices
+                        .iter()
+                        .map(|v| r * v + b.pos),
+                )
+                .grown(m)
+            })
+            .collect();
+        for k in 0..self.fem.triangles.len() {
+            boxes.push(Aabb::of_points(self.fem.prism_vertices(k).into_iter()).grown(m));
+        }
+        let bodies = &self.bodies;
+        let not_free = |i: usize| i >= nb || bodies[i].motion != Motion::Free;
+        let mut order = Vec::new();
+        let raw = sweep_and_prune(
+            &boxes,
+            |i, j| (i >= nb && j >= nb) || (not_free(i) && not_free(j)),
+            &mut order,
+        );
+        let mut keys: Vec<(u32, Other)> = raw
+            .into_iter()
+            .map(|(i, j)| {
+                if (j as usize) < nb {
+                    (i, Other::Body(j))
+                } else {
+                    (i, Other::Tri(j - nb as u32))
+                }
+            })
+            .collect();
+        for (i, b) in self
+            .bodies
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.motion == Motion::Free)
+        {
+            let r = self.shapes[b.shape as usize].radius;
+            for (k, w) in self.walls.iter().enumerate() {
+                if w.normal.dot(&(b.pos - w.point)) < r + m {
+                    keys.push((i as u32, Other::Wall(k as u32)));
+                }
+            }
+        }
+        keys.sort_unstable();
+        self.pairs = merge_pairs(std::mem::take(&mut self.pairs), &keys);
+        self.build_pos = self.bodies.iter().map(|b| b.pos).collect();
+        self.build_ori = self.bodies.iter().map(|b| b.ori).collect();
+        self.fem_build_pos = self.fem.positions.clone();
+        self.built = true;
+        self.rebuilds += 1;
+    }
+
+    /// Evaluates all pairs for step size dt (geometry + law), in parallel; deterministic for any thread count
+    /// because each pair is evaluated independently and forces are summed afterwards in pair order.
+    pub fn compute_contacts(&mut self, dt: f64) {
+        if self.needs_rebuild() {
+            self.rebuild_pairs();
+        }
+        if self.pair_mat.len() != self.materials.len().pow(2) {
+            self.update_pair_materials();
+        }
+        let world = World {
+            shapes: &self.shapes,
+            bodies: &self.bodies,
+            walls: &self.walls,
+            fem: &self.fem,
+            pair_mat: &self.pair_mat,
+            n_mat: self.materials.len(),
+            dt,
+        };
+        self.pairs.par_iter_mut().with_min_len(64).for_each(|p| {
+            SCRATCH.with(|s| evaluate(&world, p, &mut s.borrow_mut()));
+        });
+        let nb = self.bodies.len();
+        self.forces.clear();
+        self.forces.resize(nb, Vector3::zeros());
+        self.torques.clear();
+        self.torques.resize(nb, Vector3::zeros());
+        self.fem
+            .nodal_forces
+            .iter_mut()
+            .for_each(|f| *f = Vector3::zeros());
+        for p in &self.pairs {
+            let Some(r) = &p.result else { continue };
+            let f = r.fn_ + r.fs;
+            let a = p.a as usize;
+            self.forces[a] -= f;
+            self.torques[a] -= (r.centroid - self.bodies[a].pos).cross(&f);
+            match p.other {
+                Other::Body(j) => {
+                    let j = j as usize;
+                    self.forces[j] += f;
+                    self.torques[j] += (r.centroid - self.bodies[j].pos).cross(&f);
+                }
+                Other::Tri(k) => {
+                    let tri = self.fem.triangles[k as usize];
+                    for (node, w) in tri.iter().zip(r.weights) {
+                        self.fem.nodal_forces[*node as usize] += f * w;
+                    }
+                }
+                Other::Wall(_) => {}
+            }
+        }
+    }
+
+    /// One DEM step of size dt (s) with the FEM particles held at their current kinematics.
+    pub fn step(&mut self, dt: f64) {
+        self.compute_contacts(dt);
+        let (g, lambda) = (self.gravity, self.damping);
+        self.bodies
+            .par_iter_mut()
+            .zip(self.forces.par_iter().zip(self.torques.par_iter()))
+            .with_min_len(256)
+            .for_each(|(b, (f, t))| advance(b, *f, *t, g, lambda, dt));
+        self.time += dt;
+        self.step_count += 1;
+    }
+
+    /// Monitors of the current state.
+    pub fn monitors(&self) -> Monitors {
+        let fem_force = self.fem.nodal_forces.iter().sum();
+        let n_contacts = self.pairs.iter().filter(|p| p.result.is_some()).count();
+        let kinetic_energy = self.bodies.iter().map(Body::kinetic_energy).sum();
+        let max_speed = self.bodies.iter().map(|b| b.vel.norm()).fold(0.0, f64::max);
+        let outside = self.container.map_or(0, |c| {
+            self.bodies
+                .iter()
+                .filter(|b| {
+                    let p = b.pos;
+                    p.x < c.lo.x
+                        || p.y < c.lo.y
+                        || p.z < c.lo.z
+                        || p.x > c.hi.x
+                        || p.y > c.hi.y
+                        || (!c.open_top && p.z > c.hi.z)
+                })
+                .count()
+        });
+        Monitors {
+            time: self.time,
+            step: self.step_count,
+            fem_force,
+            n_contacts,
+            kinetic_energy,
+            max_speed,
+            outside,
+        }
+    }
+}
+
+/// Scalar monitors of a scene.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Monitors {
+    pub time: f64,
+    pub step: u64,
+    /// Total force by the stones on the FEM particles (N).
+    pub fem_force: Vector3<f64>,
+    /// Pairs in overlap.
+    pub n_contacts: usize,
+    /// Kinetic energy of the stones (J).
+    pub kinetic_energy: f64,
+    /// Largest stone speed (m/s).
+    pub max_speed: f64,
+    /// Stones whose centroid is outside the container.
+    pub outside: usize,
+}

@@ -1,0 +1,205 @@
+//! The DEM as a coupling participant: a thin adapter of [`Scene`] to
+//! [`protocol::driver::DemSolver`]. The protocol loop itself lives in the `protocol` crate.
+//!
+//! Outputs go to the participant's `--out` folder: `stones.pvd`, `contacts.pvd` and their VTU
+//! frames on the steps the orchestrator flags, `monitors.csv` every step. A checkpoint is
+//! `dem.ckpt` in the folder the orchestrator names (the whole scene: stones, contacts with their
+//! shear histories, FEM particles, broad phase).
+
+use std::path::{Path, PathBuf};
+
+use protocol::data::Interface;
+use protocol::driver::{DemSetup, DemSolver, SetupInfo, SolverError, StepInfo};
+use protocol::{FailCode, Kinematics, Vec3};
+
+use crate::config::read_scenario;
+use crate::error::DemError;
+use crate::output::OutputWriter;
+use crate::scene::Scene;
+
+/// File name of the DEM's part of a coupled checkpoint.
+pub const CHECKPOINT_FILE: &str = "dem.ckpt";
+
+/// The monitors each Done carries, in this order.
+const MONITORS: [&str; 7] = [
+    "fem_fx",
+    "fem_fy",
+    "fem_fz",
+    "contacts",
+    "kinetic",
+    "max_speed",
+    "outside",
+];
+
+/// The DEM participant's state.
+pub struct DemParticipant {
+    config: PathBuf,
+    out: PathBuf,
+    scene: Option<Scene>,
+    writer: Option<OutputWriter>,
+    positions: Vec<[f64; 3]>,
+    velocities: Vec<[f64; 3]>,
+    forces: Vec<[f64; 3]>,
+}
+
+/// Setup errors: bad or missing input (keys, stone files, degenerate stones) is a configuration
+/// error, reported as such so the orchestrator exits with its bad-input code.
+fn setup_error(e: DemError) -> SolverError {
+    let code = match e {
+        DemError::Checkpoint(_) | DemError::Output(_) => FailCode::Setup,
+        _ => FailCode::Config,
+    };
+    SolverError::new(code, e.to_string())
+}
+
+impl DemParticipant {
+    /// A participant for the `[dem]` table of the scenario file `config`, writing into `out`.
+    /// The file is read at Setup, so that its errors reach the orchestrator as a Failed status.
+    pub fn new(config: &Path, out: &Path) -> DemParticipant {
+        DemParticipant {
+            config: config.to_path_buf(),
+            out: out.to_path_buf(),
+            scene: None,
+            writer: None,
+            positions: Vec::new(),
+            velocities: Vec::new(),
+            forces: Vec::new(),
+        }
+    }
+}
+
+impl DemSolver for DemParticipant {
+    fn setup(&mut self, info: &SetupInfo, interface: &Interface) -> Result<DemSetup, SolverError> {
+        let file = read_scenario(&self.config).map_err(setup_error)?;
+        let cfg = file.dem.ok_or_else(|| {
+            SolverError::new(
+                FailCode::Config,
+                format!("{}: missing [dem] table", self.config.display()),
+            )
+        })?;
+        if let Some(n) = cfg.threads {
+            // Only the first pool request of a process can take effect; a participant makes one.
+            let _ = rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build_global();
+        }
+        let base = self.config.parent().unwrap_or(Path::new("."));
+        let mut scene = cfg.build(base).map_err(setup_error)?;
+        match &info.restore_from {
+            Some(dir) => {
+                let path = dir.join(CHECKPOINT_FILE);
+                let bytes = std::fs::read(&path).map_err(|e| {
+                    SolverError::new(
+                        FailCode::Setup,
+                        format!("cannot read {}: {e}", path.display()),
+                    )
+                })?;
+                scene.restore_state(&bytes).map_err(|e| {
+                    SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
+                })?;
+            }
+            None => scene
+                .set_fem_surface(&interface.nodes, &interface.triangles)
+                .map_err(setup_error)?,
+        }
+        let mut writer = OutputWriter::new(&self.out).map_err(setup_error)?;
+        if info.restore_from.is_none() {
+            writer.write(&scene).map_err(setup_error)?;
+        }
+        let n = interface.nodes.len();
+        self.positions = vec![[0.0; 3]; n];
+        self.velocities = vec![[0.0; 3]; n];
+        self.forces = vec![[0.0; 3]; n];
+        let setup = DemSetup {
+            critical_dt: scene.critical_dt(),
+            monitor_names: MONITORS.iter().map(|s| s.to_string()).collect(),
+        };
+        tracing::info!(
+            stones = scene.bodies.len(),
+            fem_triangles = interface.triangles.len(),
+            critical_dt = setup.critical_dt,
+            "dem ready"
+        );
+        self.scene = Some(scene);
+        self.writer = Some(writer);
+        Ok(setup)
+    }
+
+    fn step(&mut self, s: &StepInfo, kinematics: &[Kinematics]) -> Result<(), SolverError> {
+        let (Some(scene), Some(writer)) = (self.scene.as_mut(), self.writer.as_mut()) else {
+            return Err(SolverError::new(FailCode::Protocol, "Step before Setup"));
+        };
+        for ((p, v), k) in self
+            .positions
+            .iter_mut()
+            .zip(&mut self.velocities)
+            .zip(kinematics)
+        {
+            *p = k.position;
+            *v = k.velocity;
+        }
+        scene
+            .set_fem_kinematics(&self.positions, &self.velocities)
+            .map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
+        scene.step(s.dt);
+        scene
+            .fem_nodal_forces(&mut self.forces)
+            .map_err(|e| SolverError::new(FailCode::Internal, e.to_string()))?;
+        let m = scene.monitors();
+        if !(m.kinetic_energy.is_finite() && m.fem_force.iter().all(|f| f.is_finite())) {
+            return Err(SolverError::new(
+                FailCode::NonFinite,
+                format!(
+                    "the DEM state became non-finite at step {} (dt = {:e} s; kinetic energy {}, force on the FEM {:?})",
+                    s.step, s.dt, m.kinetic_energy, m.fem_force
+                ),
+            ));
+        }
+        let r = if s.output {
+            writer.write(scene)
+        } else {
+            writer.monitor_row(scene)
+        };
+        r.map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
+    }
+
+    fn forces(&self, out: &mut [Vec3]) {
+        for (o, f) in out.iter_mut().zip(&self.forces) {
+            o.v = *f;
+        }
+    }
+
+    fn monitors(&self) -> Vec<f64> {
+        let Some(scene) = &self.scene else {
+            return Vec::new();
+        };
+        let m = scene.monitors();
+        vec![
+            m.fem_force.x,
+            m.fem_force.y,
+            m.fem_force.z,
+            m.n_contacts as f64,
+            m.kinetic_energy,
+            m.max_speed,
+            m.outside as f64,
+        ]
+    }
+
+    fn checkpoint(&mut self, _step: u64, dir: &Path) -> Result<(), SolverError> {
+        let scene = self
+            .scene
+            .as_ref()
+            .ok_or_else(|| SolverError::new(FailCode::Protocol, "Checkpoint before Setup"))?;
+        let path = dir.join(CHECKPOINT_FILE);
+        cosim_io::write_atomic(&path, &scene.save_state()).map_err(|e| {
+            SolverError::new(
+                FailCode::Io,
+                format!("cannot write {}: {e}", path.display()),
+            )
+        })
+    }
+
+    fn finish(&mut self) -> Result<(), SolverError> {
+        Ok(())
+    }
+}

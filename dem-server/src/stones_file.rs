@@ -1,0 +1,128 @@
+//! Save and load of particle states as JSON (format documented in FORMATS.md, "Stones file").
+
+use std::path::Path;
+
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::Motion;
+use crate::error::{DemError, Result};
+use crate::geom::{Placement, Polyhedron};
+use crate::scene::Scene;
+
+/// Format name and version written in every stones file.
+pub const FORMAT: &str = "dem-stones";
+pub const VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StonesFile {
+    format: String,
+    version: u32,
+    stones: Vec<StoneRecord>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StoneRecord {
+    material: String,
+    /// Vertices in the stone's local frame (m).
+    vertices: Vec<[f64; 3]>,
+    /// Position of the local origin (m).
+    position: [f64; 3],
+    /// Orientation local → world as a unit quaternion [w, x, y, z].
+    orientation: [f64; 4],
+    velocity: [f64; 3],
+    angular_velocity: [f64; 3],
+    /// "free" or "fixed".
+    motion: String,
+}
+
+/// Writes all stones of the scene.
+pub fn save(scene: &Scene, path: &Path) -> Result<()> {
+    let stones = scene
+        .bodies
+        .iter()
+        .map(|b| {
+            let q = b.ori.quaternion();
+            StoneRecord {
+                material: scene.materials[b.material as usize].name.clone(),
+                vertices: scene.shapes[b.shape as usize]
+                    .vertices
+                    .iter()
+                    .map(|v| [v.x, v.y, v.z])
+                    .collect(),
+                position: b.pos.into(),
+                orientation: [q.w, q.i, q.j, q.k],
+                velocity: b.vel.into(),
+                angular_velocity: b.angvel.into(),
+                motion: if b.motion == Motion::Fixed {
+                    "fixed".into()
+                } else {
+                    "free".into()
+                },
+            }
+        })
+        .collect();
+    let f = StonesFile {
+        format: FORMAT.into(),
+        version: VERSION,
+        stones,
+    };
+    let text = serde_json::to_vec_pretty(&f).map_err(|e| DemError::Output(e.to_string()))?;
+    cosim_io::write_atomic(path, &text).map_err(|source| DemError::Io {
+        path: path.into(),
+        source,
+    })
+}
+
+/// Adds the stones of a file to the scene.
+pub fn load(scene: &mut Scene, path: &Path) -> Result<()> {
+    let text = std::fs::read(path).map_err(|source| DemError::Io {
+        path: path.into(),
+        source,
+    })?;
+    let fmt = |message: String| DemError::Format {
+        path: path.into(),
+        message,
+    };
+    let f: StonesFile = serde_json::from_slice(&text).map_err(|e| fmt(e.to_string()))?;
+    if f.format != FORMAT || f.version != VERSION {
+        return Err(fmt(format!(
+            "expected format '{FORMAT}' version {VERSION}, found '{}' version {}",
+            f.format, f.version
+        )));
+    }
+    for (k, s) in f.stones.iter().enumerate() {
+        let m = scene
+            .material_index(&s.material)
+            .ok_or_else(|| fmt(format!("stones[{k}]: unknown material '{}'", s.material)))?;
+        let pts: Vec<Vector3<f64>> = s.vertices.iter().map(|v| Vector3::from(*v)).collect();
+        let (poly, local) =
+            Polyhedron::from_vertices(&pts).map_err(|e| fmt(format!("stones[{k}]: {e}")))?;
+        let [w, x, y, z] = s.orientation;
+        let q = Quaternion::new(w, x, y, z);
+        if !(q.norm() > 0.0) {
+            return Err(fmt(format!("stones[{k}]: zero orientation quaternion")));
+        }
+        let ori = UnitQuaternion::from_quaternion(q);
+        let place = Placement {
+            centroid: Vector3::from(s.position) + ori * local.centroid,
+            rotation: ori * local.rotation,
+        };
+        let i = scene.add_body(poly, place, m) as usize;
+        let b = &mut scene.bodies[i];
+        b.vel = Vector3::from(s.velocity);
+        b.set_angvel(Vector3::from(s.angular_velocity));
+        b.motion = match s.motion.as_str() {
+            "free" => Motion::Free,
+            "fixed" => Motion::Fixed,
+            o => {
+                return Err(fmt(format!(
+                    "stones[{k}]: motion '{o}' is not 'free' or 'fixed'"
+                )));
+            }
+        };
+    }
+    Ok(())
+}

@@ -1,0 +1,178 @@
+//! FEM particles: nodal force split, interpolated velocity, thin-prism deep first contact, reshaping.
+
+mod common;
+use common::*;
+use dem::Scene;
+use dem::contact::Material;
+use dem::geom::Placement;
+use dem::interaction::Other;
+use nalgebra::{UnitQuaternion, Vector3};
+use rand::Rng;
+
+fn scene() -> Scene {
+    Scene::new(
+        vec![
+            Material::new("stone", 1e8, 0.25, 0.5, 1000.0),
+            Material::new("fem", 1e8, 0.25, 0.5, 1000.0),
+        ],
+        Vector3::new(0.0, 0.0, -9.81),
+        0.0,
+        1e-3,
+    )
+    .unwrap()
+}
+
+/// A random cloud of stones pressed into a wavy triangulated surface: Σ nodal forces = Σ contact forces on the
+/// FEM particles. The split uses weights summing to 1, so the difference is round-off: 1e-12 relative.
+#[test]
+fn nodal_forces_sum_to_contact_forces() {
+    let mut s = scene();
+    let mut r = rng(11);
+    // 6×6 grid of nodes over [0, 0.5]², z a gentle wave, two triangles per cell (counter-clockwise from +z).
+    let n = 6;
+    let h = 0.1;
+    let mut nodes = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = (i as f64 * h, j as f64 * h);
+            nodes.push([x, y, 0.01 * (7.0 * x).sin() * (5.0 * y).cos()]);
+        }
+    }
+    let mut tris = Vec::new();
+    for j in 0..n - 1 {
+        for i in 0..n - 1 {
+            let a = (j * n + i) as u32;
+            tris.push([a, a + 1, a + n as u32 + 1]);
+            tris.push([a, a + n as u32 + 1, a + n as u32]);
+        }
+    }
+    s.fem_material = 1;
+    s.set_fem_surface(&nodes, &tris).unwrap();
+    let vel: Vec<[f64; 3]> = (0..nodes.len())
+        .map(|_| [r.random_range(-0.1..0.1), r.random_range(-0.1..0.1), 0.0])
+        .collect();
+    s.set_fem_kinematics(&nodes, &vel).unwrap();
+    for k in 0..12 {
+        let (p, _) = dem::ballast::generator::random_stone(&mut r, 0.04, 0.7, 0.65).unwrap();
+        let c = Vector3::new(
+            0.05 + 0.1 * (k % 4) as f64,
+            0.08 + 0.12 * (k / 4) as f64,
+            0.0,
+        );
+        s.add_body(
+            p,
+            Placement {
+                centroid: c,
+                rotation: random_rotation(&mut r),
+            },
+            0,
+        );
+    }
+    for b in s.bodies.iter_mut() {
+        b.vel = Vector3::new(0.2, -0.1, -0.3);
+    }
+    for _ in 0..3 {
+        s.step(1e-5);
+    }
+    let contact_sum: Vector3<f64> = s
+        .pairs
+        .iter()
+        .filter(|p| matches!(p.other, Other::Tri(_)))
+        .filter_map(|p| p.result)
+        .map(|r| r.fn_ + r.fs)
+        .sum();
+    let mut out = vec![[0.0; 3]; nodes.len()];
+    s.fem_nodal_forces(&mut out).unwrap();
+    let nodal: Vector3<f64> = out.iter().map(|f| Vector3::from(*f)).sum();
+    let n_tri = s
+        .pairs
+        .iter()
+        .filter(|p| matches!(p.other, Other::Tri(_)) && p.result.is_some())
+        .count();
+    assert!(
+        n_tri >= 12,
+        "expected many stone–triangle contacts, got {n_tri}"
+    );
+    assert!(
+        (nodal - contact_sum).norm() < 1e-12 * contact_sum.norm(),
+        "{nodal:?} vs {contact_sum:?}"
+    );
+    assert!(
+        s.pairs
+            .iter()
+            .filter_map(|p| p.result)
+            .any(|r| r.fs.norm() > 0.0),
+        "sliding against moving nodes gives shear"
+    );
+    assert_eq!(s.monitors().fem_force, nodal);
+}
+
+/// A cube appearing 30 mm deep in a triangle whose prism is 5 mm thick is not missed: the overlap is the
+/// prism part under the cube, V = a²·t (exact clipping; tolerance round-off 1e-10). YADE returns no contact.
+#[test]
+fn first_contact_deeper_than_thin_prism_is_found() {
+    let mut s = scene();
+    s.fem_thickness_factor = 0.005; // t = 0.005·√(2A) = 0.005·2 = 1e-2 m for the 2 m × 2 m right triangle
+    let nodes = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [-1.0, 1.0, 0.0]];
+    s.fem_material = 1;
+    s.set_fem_surface(&nodes, &[[0, 1, 2]]).unwrap();
+    let t = s.fem.thickness[0];
+    let a = 0.1;
+    s.add_body(
+        cube(a),
+        Placement {
+            centroid: Vector3::new(-0.5, -0.5, 0.5 * a - 0.03),
+            rotation: UnitQuaternion::identity(),
+        },
+        0,
+    );
+    s.compute_contacts(1e-5);
+    let r = s
+        .pairs
+        .iter()
+        .find_map(|p| p.result)
+        .expect("deep first contact must be found");
+    let v = a * a * t;
+    assert!(
+        (r.volume - v).abs() < 1e-10 * v,
+        "V = {} vs a²t = {v}",
+        r.volume
+    );
+    assert!(
+        (r.normal + Vector3::z()).norm() < 1e-15,
+        "normal from stone into the FEM body"
+    );
+}
+
+/// Moving the nodes moves the particle: a triangle lifted by 2 mm under a cube hovering 1 mm above it now
+/// overlaps it by 1 mm, V = a²·1 mm exactly (round-off 1e-10).
+#[test]
+fn triangles_follow_received_positions() {
+    let mut s = scene();
+    let nodes = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [-1.0, 1.0, 0.0]];
+    s.fem_material = 1;
+    s.set_fem_surface(&nodes, &[[0, 1, 2]]).unwrap();
+    let a = 0.1;
+    s.add_body(
+        cube(a),
+        Placement {
+            centroid: Vector3::new(-0.5, -0.5, 0.5 * a + 1e-3),
+            rotation: UnitQuaternion::identity(),
+        },
+        0,
+    );
+    s.compute_contacts(1e-5);
+    assert!(
+        s.pairs.iter().all(|p| p.result.is_none()),
+        "1 mm gap: no contact"
+    );
+    let lifted: Vec<[f64; 3]> = nodes.iter().map(|p| [p[0], p[1], 2e-3]).collect();
+    s.set_fem_kinematics(&lifted, &[[0.0; 3]; 3]).unwrap();
+    s.compute_contacts(1e-5);
+    let r = s
+        .pairs
+        .iter()
+        .find_map(|p| p.result)
+        .expect("contact after lifting");
+    assert!((r.volume - a * a * 1e-3).abs() < 1e-10 * a * a * 1e-3);
+}
