@@ -119,11 +119,17 @@ fn bad_dem_configuration_is_reported() {
     let text = shipped_scenario("drop-on-block.toml").replace("damping = 0.0 ", "dampnig = 0.0 ");
     let (code, _, stderr) = check_with_files(&text, &[]);
     assert_eq!(code, Some(2), "{stderr}");
-    assert!(stderr.contains("dem: ") && stderr.contains("dampnig"), "{stderr}");
+    assert!(
+        stderr.contains("dem: ") && stderr.contains("dampnig"),
+        "{stderr}"
+    );
 
     let r = start_with_files("dob-nostones", &shipped_scenario("drop-on-block.toml"), &[])
         .wait(std::time::Duration::from_secs(60));
     r.assert_code(2);
-    r.assert_message(&["dem participant failed during setup", "drop-on-block-stone.json"]);
+    r.assert_message(&[
+        "dem participant failed during setup",
+        "drop-on-block-stone.json",
+    ]);
     r.assert_clean();
 }
