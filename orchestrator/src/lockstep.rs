@@ -354,6 +354,12 @@ fn drive(
 
     let start = Instant::now();
     let mut row = Vec::with_capacity(header.len());
+    let plan = CheckpointPlan {
+        out: &opts.out,
+        dt,
+        scheme: sc.scheme,
+        timeout: step_timeout,
+    };
     let mut done_steps = first;
     for n in first..steps {
         if signals::interrupted() {
@@ -412,15 +418,7 @@ fn drive(
 
         if sc.checkpoint_interval > 0 && done_steps.is_multiple_of(sc.checkpoint_interval) && !last
         {
-            checkpoint(
-                coord,
-                procs,
-                &opts.out,
-                done_steps,
-                dt,
-                sc.scheme,
-                step_timeout,
-            )?;
+            plan.write(coord, procs, done_steps)?;
         }
     }
     bar.finish_and_clear();
@@ -428,15 +426,7 @@ fn drive(
         // Ctrl-C: keep the work done so far resumable. A participant that cannot checkpoint
         // (e.g. reports Unsupported) does not spoil the orderly stop.
         procs.stopping = true;
-        if let Err(e) = checkpoint(
-            coord,
-            procs,
-            &opts.out,
-            done_steps,
-            dt,
-            sc.scheme,
-            step_timeout,
-        ) {
+        if let Err(e) = plan.write(coord, procs, done_steps) {
             tracing::warn!("no checkpoint at interrupt: {}", e.message);
         }
     }
@@ -480,66 +470,74 @@ fn drive(
     Ok(summary)
 }
 
-/// Asks both participants for a checkpoint of `steps` completed steps, in
-/// `checkpoints/step-<steps>`; the folder is renamed into place only when both are done.
-#[allow(clippy::too_many_arguments)]
-fn checkpoint(
-    coord: &mut Coordinator,
-    procs: &mut Procs,
-    out: &Path,
-    steps: u64,
+/// Where and how coupled checkpoints are written.
+struct CheckpointPlan<'a> {
+    out: &'a Path,
     dt: f64,
     scheme: Scheme,
     timeout: Duration,
-) -> Result<(), RunError> {
-    let fin = out.join("checkpoints").join(format!("step-{steps}"));
-    let tmp = out
-        .join("checkpoints")
-        .join(format!(".step-{steps}.partial"));
-    std::fs::create_dir_all(&tmp).map_err(|e| {
-        RunError::new(
-            Exit::Internal,
-            format!("cannot create {}: {e}", tmp.display()),
-        )
-    })?;
-    let mut c = cmd(CommandKind::Checkpoint);
-    c.step = steps;
-    c.set_path(&tmp.to_string_lossy())
-        .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
-    let phase = format!("while writing the checkpoint after {steps} steps");
-    for role in Role::ALL {
-        coord.send(role, c).map_err(|e| {
+}
+
+impl CheckpointPlan<'_> {
+    /// Asks both participants for a checkpoint of `steps` completed steps, in
+    /// `checkpoints/step-<steps>`; the folder is renamed into place only when both are done and
+    /// the metadata is written.
+    fn write(
+        &self,
+        coord: &mut Coordinator,
+        procs: &mut Procs,
+        steps: u64,
+    ) -> Result<(), RunError> {
+        let (out, dt, scheme, timeout) = (self.out, self.dt, self.scheme, self.timeout);
+        let fin = out.join("checkpoints").join(format!("step-{steps}"));
+        let tmp = out
+            .join("checkpoints")
+            .join(format!(".step-{steps}.partial"));
+        std::fs::create_dir_all(&tmp).map_err(|e| {
             RunError::new(
                 Exit::Internal,
-                format!("cannot send Checkpoint to {role}: {e}"),
+                format!("cannot create {}: {e}", tmp.display()),
             )
         })?;
+        let mut c = cmd(CommandKind::Checkpoint);
+        c.step = steps;
+        c.set_path(&tmp.to_string_lossy())
+            .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
+        let phase = format!("while writing the checkpoint after {steps} steps");
+        for role in Role::ALL {
+            coord.send(role, c).map_err(|e| {
+                RunError::new(
+                    Exit::Internal,
+                    format!("cannot send Checkpoint to {role}: {e}"),
+                )
+            })?;
+        }
+        let r = wait_for(coord, procs, &Role::ALL, timeout, &phase)?;
+        for s in &r {
+            expect(s, StatusKind::Done, Some(steps), &phase)?;
+        }
+        let meta = CheckpointMeta {
+            format: "cosim-checkpoint".into(),
+            version: resume::CHECKPOINT_FORMAT_VERSION,
+            step: steps,
+            time: steps as f64 * dt,
+            dt,
+            scheme: resume::scheme_name(scheme).into(),
+        };
+        resume::write_meta(&tmp, &meta).map_err(|m| RunError::new(Exit::Internal, m))?;
+        if fin.exists() {
+            // A resumed run passes the step of an earlier run's checkpoint again: replace it.
+            let _ = std::fs::remove_dir_all(&fin);
+        }
+        std::fs::rename(&tmp, &fin).map_err(|e| {
+            RunError::new(
+                Exit::Internal,
+                format!("cannot finish checkpoint {}: {e}", fin.display()),
+            )
+        })?;
+        tracing::info!(steps, dir = %fin.display(), "checkpoint written");
+        Ok(())
     }
-    let r = wait_for(coord, procs, &Role::ALL, timeout, &phase)?;
-    for s in &r {
-        expect(s, StatusKind::Done, Some(steps), &phase)?;
-    }
-    let meta = CheckpointMeta {
-        format: "cosim-checkpoint".into(),
-        version: resume::CHECKPOINT_FORMAT_VERSION,
-        step: steps,
-        time: steps as f64 * dt,
-        dt,
-        scheme: resume::scheme_name(scheme).into(),
-    };
-    resume::write_meta(&tmp, &meta).map_err(|m| RunError::new(Exit::Internal, m))?;
-    if fin.exists() {
-        // A resumed run passes the step of an earlier run's checkpoint again: replace it.
-        let _ = std::fs::remove_dir_all(&fin);
-    }
-    std::fs::rename(&tmp, &fin).map_err(|e| {
-        RunError::new(
-            Exit::Internal,
-            format!("cannot finish checkpoint {}: {e}", fin.display()),
-        )
-    })?;
-    tracing::info!(steps, dir = %fin.display(), "checkpoint written");
-    Ok(())
 }
 
 /// The scenario's dt (refused if above a participant's critical step), or the automatic one.

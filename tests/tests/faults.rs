@@ -99,16 +99,7 @@ fn kill_9_at_ten_steps_is_detected_and_resumable() {
         );
         assert_outputs_readable(&r);
         r.assert_clean();
-        let o = std::process::Command::new(bin("orchestrator"))
-            .args(["resume", "--quiet"])
-            .arg(&r.out)
-            .output()
-            .unwrap();
-        assert!(
-            o.status.success(),
-            "kill {i}: resume failed: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        r.resume();
         assert!(
             r.read("monitors.csv") == reference,
             "kill {i}: the resumed run differs from the uninterrupted one"

@@ -249,14 +249,7 @@ fn ctrl_c_stops_cleanly() {
     let summary = r.read("summary.txt");
     assert!(summary.contains("interrupted = true"), "{summary}");
     let rows = r.read("monitors.csv").lines().count() - 1;
-    let steps: usize = summary
-        .lines()
-        .next()
-        .unwrap()
-        .trim_start_matches("steps = ")
-        .parse()
-        .unwrap();
-    assert_eq!(rows, steps);
+    assert_eq!(rows as u64, r.summary_steps());
     r.assert_clean();
 }
 
@@ -359,14 +352,7 @@ fn interrupted_run_resumes_bit_identically() {
     unsafe { libc::kill(running.child.id() as i32, libc::SIGINT) };
     let cut = running.wait(Duration::from_secs(30));
     cut.assert_code(130);
-    let steps_done: u64 = cut
-        .read("summary.txt")
-        .lines()
-        .next()
-        .unwrap()
-        .trim_start_matches("steps = ")
-        .parse()
-        .unwrap();
+    let steps_done = cut.summary_steps();
     assert!(steps_done < 120, "the run finished before the interrupt");
     assert!(
         cut.out
@@ -375,16 +361,7 @@ fn interrupted_run_resumes_bit_identically() {
         "no checkpoint at the interrupt"
     );
 
-    let o = std::process::Command::new(bin("orchestrator"))
-        .args(["resume", "--quiet"])
-        .arg(&cut.out)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "resume failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    cut.resume();
     assert_eq!(cut.read("monitors.csv"), whole.read("monitors.csv"));
 }
 

@@ -73,27 +73,7 @@ fn unique_id(tag: &str) -> String {
 
 /// Starts `orchestrator run` on the scenario text.
 pub fn start(tag: &str, text: &str) -> Running {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let sc = dir.path().join("scenario.toml");
-    std::fs::write(&sc, text).expect("write scenario");
-    let out = dir.path().join("out");
-    let run_id = unique_id(tag);
-    let child = Command::new(bin("orchestrator"))
-        .args(["run", "--quiet", "--run-id", &run_id, "--out"])
-        .arg(&out)
-        .arg(&sc)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start orchestrator");
-    Running {
-        dir,
-        out,
-        run_id,
-        child,
-        start: Instant::now(),
-    }
+    start_with_files(tag, text, &[])
 }
 
 impl Running {
@@ -218,6 +198,30 @@ impl Run {
         assert!(services.is_empty(), "services left behind: {services:?}");
         let nodes = protocol::coordinator::nodes_of_run(&run).expect("list nodes");
         assert!(nodes.is_empty(), "iceoryx2 nodes left behind: {nodes:?}");
+    }
+
+    /// The number of completed steps from `summary.txt`.
+    pub fn summary_steps(&self) -> u64 {
+        let summary = self.read("summary.txt");
+        summary
+            .lines()
+            .find_map(|l| l.strip_prefix("steps = "))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("no step count in summary.txt:\n{summary}"))
+    }
+
+    /// Runs `orchestrator resume` on this run's folder; panics (with stderr) unless it succeeds.
+    pub fn resume(&self) {
+        let o = Command::new(bin("orchestrator"))
+            .args(["resume", "--quiet"])
+            .arg(&self.out)
+            .output()
+            .expect("run orchestrator resume");
+        assert!(
+            o.status.success(),
+            "resume failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
 
     pub fn read(&self, file: &str) -> String {
