@@ -23,11 +23,16 @@ pub unsafe trait Pod: ZeroCopySend + Debug + Copy + 'static {
     fn first_non_finite(s: &[Self]) -> Option<(usize, f64)>;
 }
 
-/// Index and value of the first non-finite f64 of elements of `n` f64s each. A vectorisable
-/// pass first (0 x v is 0 for finite v and NaN for NaN or infinity), the search only if needed.
+/// Index and value of the first non-finite f64 of elements of `n` f64s each. A branch-free
+/// integer pass first (a value is NaN or infinite iff its 11 exponent bits are all set; integer
+/// sums vectorise, a floating-point fold would not), the search only if that finds one.
 fn first_non_finite_f64<const N: usize>(flat: &[[f64; N]]) -> Option<(usize, f64)> {
-    let probe = flat.iter().flatten().fold(0.0f64, |acc, v| acc + v * 0.0);
-    if probe == 0.0 {
+    const EXP: u64 = 0x7ff0_0000_0000_0000;
+    let bad = flat
+        .iter()
+        .flatten()
+        .fold(0u64, |n, v| n + ((v.to_bits() & EXP) == EXP) as u64);
+    if bad == 0 {
         return None;
     }
     flat.iter()
