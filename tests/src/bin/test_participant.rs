@@ -18,6 +18,7 @@
 //! critical_dt = 1e-3  # reported critical step (default: unlimited)
 //! verify = true       # fill and check array contents (false: bare handshake, for benchmarks)
 //! constant_force = [0.0, 0.0, -10.0]  # DEM: push every FEM node with this force, log kinematics.csv
+//! ramp_steps = 100    # DEM: ramp that force from zero at step 0 to full at step 100
 //! ```
 
 use std::io::Write;
@@ -60,6 +61,10 @@ struct Table {
     /// every step, and record the received kinematics in `kinematics.csv` (a load source for
     /// testing real FEM participants).
     constant_force: Option<[f64; 3]>,
+    /// DEM with `constant_force`: ramp the force linearly from zero at step 0 to its full value at
+    /// this step (a load history that starts from zero, so that FEM codes with different
+    /// conventions for the first step from rest can be compared).
+    ramp_steps: Option<u64>,
 }
 
 /// The scenario as this participant sees it: only its own table is typed.
@@ -450,7 +455,11 @@ impl DemSolver for Test {
 
     fn forces(&self, out: &mut [Vec3]) {
         if let Some(f) = self.table.constant_force {
-            out.iter_mut().for_each(|o| o.v = f);
+            let s = match self.table.ramp_steps {
+                Some(r) if r > 0 => (self.step as f64 / r as f64).min(1.0),
+                _ => 1.0,
+            };
+            out.iter_mut().for_each(|o| o.v = f.map(|c| c * s));
             return;
         }
         if !self.verify() {
