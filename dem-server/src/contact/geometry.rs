@@ -60,14 +60,13 @@ pub const SNAP_REL: f64 = 1e-12;
 pub struct Scratch {
     pub poly: ClipPoly,
     planes: Vec<(Vector3<f64>, f64)>,
-    order: Vec<u32>,
 }
 
 impl Scratch {
     fn load_a(&mut self, a: &Placed, cull: Option<(&Vector3<f64>, f64, f64)>) {
         let s = a.shape;
         self.poly.load(
-            s.vertices.iter().copied(),
+            &s.vertices,
             &s.face_start,
             &s.face_verts,
             &s.face_nbr,
@@ -87,10 +86,12 @@ pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<Contac
     let rel_l = a.rot.transpose() * rel;
     let r_ab = a.rot.transpose() * b.rot;
     scratch.planes.clear();
-    for (n, d) in b.shape.normals.iter().zip(&b.shape.offsets) {
-        let nl = r_ab * n;
-        scratch.planes.push((nl, d + nl.dot(&rel_l)));
-    }
+    scratch
+        .planes
+        .extend(b.shape.normals.iter().zip(&b.shape.offsets).map(|(n, d)| {
+            let nl = r_ab * n;
+            (nl, d + nl.dot(&rel_l))
+        }));
     let planes = std::mem::take(&mut scratch.planes);
     let g = clip_by_planes(
         a,
@@ -146,24 +147,21 @@ fn clip_by_planes(
     let r = a.shape.radius;
     let eps = SNAP_REL * r;
     // Planes that cannot cut A's bounding sphere are skipped; one that has the whole sphere outside separates.
-    if planes.iter().any(|(_, d)| -d > r + eps) {
-        return None;
-    }
-    // The deepest-cutting plane (smallest offset from A's centre) goes first: it removes most of A, so the
-    // later clips work on a small polyhedron. The others follow in index order (deterministic).
-    scratch.order.clear();
-    let first =
-        (0..planes.len()).min_by(|&i, &j| planes[i].1.total_cmp(&planes[j].1).then(i.cmp(&j)));
-    if let Some(f) = first {
-        scratch.order.push(f as u32);
-        scratch.order.extend(
-            (0..planes.len() as u32)
-                .filter(|&j| j as usize != f && planes[j as usize].1 <= r + eps),
-        );
+    // The deepest-cutting plane (smallest offset from A's centre, the first of equal ones in the total order)
+    // goes first: it removes most of A, so the later clips work on a small polyhedron. The others follow in
+    // index order (deterministic).
+    let mut first = 0;
+    for (i, p) in planes.iter().enumerate() {
+        if -p.1 > r + eps {
+            return None;
+        }
+        if p.1.total_cmp(&planes[first].1).is_lt() {
+            first = i;
+        }
     }
     let mut loaded = false;
-    for k in 0..scratch.order.len() {
-        let j = scratch.order[k] as usize;
+    let order = std::iter::once(first).chain((0..planes.len()).filter(|&j| j != first));
+    for j in order.take(planes.len()) {
         let (n, d) = &planes[j];
         if *d > r + eps {
             continue;
@@ -257,7 +255,7 @@ fn visible_edge_normal(p: &ClipPoly, c: Vector3<f64>) -> Option<Vector3<f64>> {
         let l = p.face_corners(f);
         for k in 0..l.len() {
             if is_b(l[k].nbr) {
-                let q = l[(k + 1) % l.len()].v;
+                let q = l[if k + 1 == l.len() { 0 } else { k + 1 }].v;
                 fit.add(p.verts[l[k].v as usize] - c, p.verts[q as usize] - c);
             }
         }

@@ -27,6 +27,20 @@ pub fn is_b(label: u32) -> bool {
     label & B_BIT != 0
 }
 
+/// Grows the box [lo, hi] to contain p. Plain comparisons instead of `f64::min`/`max`: the coordinates are
+/// finite, and the two can differ only in the sign of a zero bound, which no box test can see.
+#[inline(always)]
+fn grow_box(lo: &mut [f64; 3], hi: &mut [f64; 3], p: &Vector3<f64>) {
+    for i in 0..3 {
+        if p[i] < lo[i] {
+            lo[i] = p[i];
+        }
+        if p[i] > hi[i] {
+            hi[i] = p[i];
+        }
+    }
+}
+
 /// One face of the clipped polyhedron.
 #[derive(Clone, Copy, Debug)]
 pub struct CFace {
@@ -71,7 +85,11 @@ pub struct ClipPoly {
     edge_map: Vec<(u64, u32)>,
     cap: Vec<(u32, u32, u32)>,
     out_labels: Vec<u32>,
-    out_mask: Vec<bool>,
+    /// Plane (n, d, eps) whose snapped distances `load` already stored in `dist` for every vertex, with the
+    /// flags (any inside, any outside, any on) of the distance pass.
+    pre: Option<(Vector3<f64>, f64, f64, [bool; 3])>,
+    /// Output buffer of a cut face.
+    loop_buf: Vec<Corner>,
 }
 
 impl ClipPoly {
@@ -80,7 +98,7 @@ impl ClipPoly {
     /// eps) are left out: the next clip, which must be by that plane, would drop them anyway.
     pub fn load(
         &mut self,
-        verts: impl Iterator<Item = Vector3<f64>>,
+        verts: &[Vector3<f64>],
         face_start: &[u32],
         face_verts: &[u32],
         face_nbr: &[u32],
@@ -88,25 +106,48 @@ impl ClipPoly {
         cull: Option<(&Vector3<f64>, f64, f64)>,
     ) {
         self.verts.clear();
-        self.verts.extend(verts);
+        self.verts.extend_from_slice(verts);
         self.live.clear();
         self.live.extend(0..self.verts.len() as u32);
-        self.update_bound();
         self.faces.clear();
         self.corners.clear();
+        self.pre = None;
+        // One pass over the vertices: the bounding box of the (all live) vertices and, with
+        // `cull`, the snapped distances of every vertex to the culling plane. They are exactly those the next
+        // clip (by that plane, over all vertices) would compute, so that clip reuses them. A face is outside
+        // when every vertex is farther than eps, i.e. has a positive snapped distance.
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
         if let Some((cn, cd, eps)) = cull {
-            // Side of each vertex, computed once (the clip recomputes exact distances).
-            self.out_mask.clear();
-            self.out_mask
-                .extend(self.verts.iter().map(|v| cn.dot(v) - cd > eps));
+            self.dist.clear();
+            self.dist.resize(self.verts.len(), 0.0);
+            let (mut any_in, mut any_out, mut any_on) = (false, false, false);
+            for (v, dv) in self.verts.iter().zip(self.dist.iter_mut()) {
+                grow_box(&mut lo, &mut hi, v);
+                let s = cn.dot(v) - cd;
+                let on = s.abs() <= eps;
+                let s = if on { 0.0 } else { s };
+                any_in |= s < 0.0;
+                any_out |= s > 0.0;
+                any_on |= on;
+                *dv = s;
+            }
+            self.pre = Some((*cn, cd, eps, [any_in, any_out, any_on]));
+        } else {
+            for v in &self.verts {
+                grow_box(&mut lo, &mut hi, v);
+            }
         }
+        let (lo, hi) = (Vector3::from(lo), Vector3::from(hi));
+        self.bound = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        let dist = &self.dist;
         for (f, n) in normals.enumerate() {
             let lo = face_start[f];
             let hi = face_start[f + 1];
             if cull.is_some()
                 && face_verts[lo as usize..hi as usize]
                     .iter()
-                    .all(|&v| self.out_mask[v as usize])
+                    .all(|&v| dist[v as usize] > 0.0)
             {
                 continue;
             }
@@ -170,7 +211,8 @@ impl ClipPoly {
                 nbr.push(g as u32);
             }
         }
-        self.load((0..8).map(v), &fs, &fv, &nbr, normals.into_iter(), None);
+        let verts: Vec<Vector3<f64>> = (0..8).map(v).collect();
+        self.load(&verts, &fs, &fv, &nbr, normals.into_iter(), None);
     }
 
     /// Vertices referenced by the faces (each once).
@@ -202,6 +244,7 @@ impl ClipPoly {
 
     /// Keeps {x : n·x ≤ d}; `n` must be a unit vector, `label` names the plane, `eps` (m) is the snapping
     /// tolerance.
+    #[inline]
     pub fn clip(&mut self, n: &Vector3<f64>, d: f64, label: u32, eps: f64) -> ClipOutcome {
         // Support of the bounding box along n: |n|·h summed per axis (grown by a relative 1e-12 against
         // round-off).
@@ -214,18 +257,36 @@ impl ClipPoly {
         if sc - ext > eps {
             return ClipOutcome::Empty;
         }
-        if self.dist.len() < self.verts.len() {
-            self.dist.resize(self.verts.len(), 0.0);
-        }
-        let (mut any_in, mut any_out, mut any_on) = (false, false, false);
-        for &v in &self.live {
-            let s = n.dot(&self.verts[v as usize]) - d;
-            let s = if s.abs() <= eps { 0.0 } else { s };
-            self.dist[v as usize] = s;
-            any_in |= s < 0.0;
-            any_out |= s > 0.0;
-            any_on |= s == 0.0;
-        }
+        self.clip_vertices(n, d, label, eps)
+    }
+
+    /// `clip` once the bounding box test was inconclusive.
+    #[inline(never)]
+    fn clip_vertices(&mut self, n: &Vector3<f64>, d: f64, label: u32, eps: f64) -> ClipOutcome {
+        let pre = match &self.pre {
+            Some((pn, pd, pe, flags)) if pn == n && *pd == d && *pe == eps => Some(*flags),
+            _ => None,
+        };
+        self.pre = None;
+        let (any_in, any_out, any_on) = match pre {
+            Some([i, o, z]) => (i, o, z),
+            None => {
+                if self.dist.len() < self.verts.len() {
+                    self.dist.resize(self.verts.len(), 0.0);
+                }
+                // Flags as bits: 1 inside, 2 outside, 4 on the plane.
+                let mut flags = 0u8;
+                let verts = &self.verts;
+                let dist = &mut self.dist;
+                for &v in &self.live {
+                    let s = n.dot(&verts[v as usize]) - d;
+                    let s = if s.abs() <= eps { 0.0 } else { s };
+                    dist[v as usize] = s;
+                    flags |= (s < 0.0) as u8 | ((s > 0.0) as u8) << 1 | ((s == 0.0) as u8) << 2;
+                }
+                (flags & 1 != 0, flags & 2 != 0, flags & 4 != 0)
+            }
+        };
         if !any_in {
             return ClipOutcome::Empty;
         }
@@ -261,12 +322,14 @@ impl ClipPoly {
         // to `corners` (the old one is garbage until the next load), faces entirely outside are dropped.
         let mut w = 0usize;
         for fi in 0..self.faces.len() {
-            let f = self.faces[fi];
-            let lo = f.start as usize;
-            let len = f.len as usize;
+            let (lo, len) = {
+                let f = &self.faces[fi];
+                (f.start as usize, f.len as usize)
+            };
+            let dist = &self.dist;
             let has_out = self.corners[lo..lo + len]
                 .iter()
-                .any(|c| self.dist[c.v as usize] > 0.0);
+                .any(|c| dist[c.v as usize] > 0.0);
             if !has_out {
                 if any_on {
                     for k in 0..len {
@@ -281,116 +344,134 @@ impl ClipPoly {
                         }
                     }
                 }
-                self.faces[w] = f;
+                if w != fi {
+                    self.faces[w] = self.faces[fi];
+                }
                 w += 1;
                 continue;
             }
-            let start = self.corners.len();
+            let f_label = self.faces[fi].label;
+            // The cut polygon is built in a buffer (a convex polygon cut by a plane keeps at most one
+            // corner more than it had) and appended to `corners` in one go if it survives.
+            let Self {
+                verts,
+                corners,
+                dist,
+                edge_map,
+                loop_buf,
+                ..
+            } = self;
+            let face = &corners[lo..lo + len];
+            if loop_buf.len() <= len {
+                loop_buf.resize(len + 1, Corner { v: 0, nbr: 0 });
+            }
+            let out = &mut loop_buf[..];
+            let mut o = 0usize;
             let mut exit: Option<u32> = None;
             let mut entry: Option<u32> = None;
             let mut orig_edge_nbr: Option<u32> = None;
-            for k in 0..len {
-                let c = self.corners[lo + k];
-                let nx = self.corners[if k + 1 == len { lo } else { lo + k + 1 }];
-                let dc = self.dist[c.v as usize];
-                let dn = self.dist[nx.v as usize];
-                if dc <= 0.0 {
+            let first = face[0];
+            let mut c = first;
+            let mut dc = dist[c.v as usize];
+            for &nx in face[1..].iter().chain(std::iter::once(&first)) {
+                let dn = dist[nx.v as usize];
+                if dc < 0.0 {
                     if dn > 0.0 {
-                        if dc < 0.0 {
-                            self.corners.push(Corner { v: c.v, nbr: c.nbr });
-                            let x = self.intersection(c.v, nx.v);
-                            self.corners.push(Corner { v: x, nbr: label });
-                            exit = Some(x);
-                        } else {
-                            self.corners.push(Corner { v: c.v, nbr: label });
-                            exit = Some(c.v);
-                        }
+                        out[o] = c;
+                        let x = intersection(verts, edge_map, c.v, nx.v, dc, dn);
+                        out[o + 1] = Corner { v: x, nbr: label };
+                        o += 2;
+                        exit = Some(x);
                     } else {
-                        if dc == 0.0 && dn == 0.0 {
+                        out[o] = c;
+                        o += 1;
+                    }
+                } else if dc == 0.0 {
+                    if dn > 0.0 {
+                        out[o] = Corner { v: c.v, nbr: label };
+                        o += 1;
+                        exit = Some(c.v);
+                    } else {
+                        if dn == 0.0 {
                             orig_edge_nbr = Some(c.nbr);
                         }
-                        self.corners.push(c);
+                        out[o] = c;
+                        o += 1;
                     }
                 } else if dn < 0.0 {
-                    let e = self.intersection(c.v, nx.v);
-                    self.corners.push(Corner { v: e, nbr: c.nbr });
+                    let e = intersection(verts, edge_map, nx.v, c.v, dn, dc);
+                    out[o] = Corner { v: e, nbr: c.nbr };
+                    o += 1;
                     entry = Some(e);
                 } else if dn == 0.0 {
                     entry = Some(nx.v);
                 }
+                c = nx;
+                dc = dn;
             }
-            let out_len = self.corners.len() - start;
+            let out_len = o;
             if let (Some(x), Some(e)) = (exit, entry) {
                 let nbr = if out_len >= 3 {
-                    f.label
+                    f_label
                 } else {
-                    orig_edge_nbr.unwrap_or(f.label)
+                    orig_edge_nbr.unwrap_or(f_label)
                 };
                 if x != e {
                     self.cap.push((e, x, nbr));
                 }
             }
             if out_len >= 3 {
-                self.faces[w] = CFace {
-                    start: start as u32,
-                    len: out_len as u32,
-                    ..f
-                };
+                let start = corners.len();
+                corners.extend_from_slice(&out[..out_len]);
+                let mut f = self.faces[fi];
+                f.start = start as u32;
+                f.len = out_len as u32;
+                self.faces[w] = f;
                 w += 1;
-            } else {
-                self.corners.truncate(start);
             }
         }
         self.faces.truncate(w);
         self.close_cap(n, label);
-        // Live vertices: those not outside, plus the new intersection points.
-        let dist = &self.dist;
-        self.live.retain(|&v| dist[v as usize] <= 0.0);
-        self.live.extend(self.edge_map.iter().map(|e| e.1));
-        self.update_bound();
-        ClipOutcome::Clipped
-    }
-
-    /// Recomputes the bounding box of the live vertices (centre, half extents).
-    fn update_bound(&mut self) {
+        // Live vertices: those not outside, plus the new intersection points; their bounding box is gathered in
+        // the same pass.
+        let Self {
+            verts,
+            dist,
+            live,
+            edge_map,
+            ..
+        } = self;
         let mut lo = [f64::INFINITY; 3];
         let mut hi = [f64::NEG_INFINITY; 3];
-        for &v in &self.live {
-            let p = &self.verts[v as usize];
-            for i in 0..3 {
-                lo[i] = lo[i].min(p[i]);
-                hi[i] = hi[i].max(p[i]);
+        let mut k = 0;
+        for idx in 0..live.len() {
+            let v = live[idx];
+            if dist[v as usize] <= 0.0 {
+                live[k] = v;
+                k += 1;
+                grow_box(&mut lo, &mut hi, &verts[v as usize]);
             }
+        }
+        live.truncate(k);
+        // The new points are the last vertices, created in `edge_map` order.
+        let first_new = verts.len() - edge_map.len();
+        debug_assert!(
+            edge_map
+                .iter()
+                .enumerate()
+                .all(|(i, e)| e.1 as usize == first_new + i)
+        );
+        live.extend(first_new as u32..verts.len() as u32);
+        for p in &verts[first_new..] {
+            grow_box(&mut lo, &mut hi, p);
         }
         let (lo, hi) = (Vector3::from(lo), Vector3::from(hi));
         self.bound = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        ClipOutcome::Clipped
     }
 
     fn label_is_out(&self, label: u32) -> bool {
         self.out_labels.contains(&label)
-    }
-
-    /// Vertex where edge (a, b) crosses the plane, created once per edge so both faces share it exactly.
-    fn intersection(&mut self, a: u32, b: u32) -> u32 {
-        let key = ((a.min(b) as u64) << 32) | a.max(b) as u64;
-        if let Some(&(_, v)) = self.edge_map.iter().find(|e| e.0 == key) {
-            return v;
-        }
-        // Interpolate from the inside end point so the result does not depend on the traversal direction.
-        let (i, o) = if self.dist[a as usize] < 0.0 {
-            (a, b)
-        } else {
-            (b, a)
-        };
-        let di = self.dist[i as usize];
-        let dout = self.dist[o as usize];
-        let t = di / (di - dout);
-        let p = self.verts[i as usize] + (self.verts[o as usize] - self.verts[i as usize]) * t;
-        let idx = self.verts.len() as u32;
-        // No distance is stored for it: the point lies on this plane, and the next clip computes its own.
-        self.verts.push(p);
-        self.edge_map.push((key, idx));
-        idx
     }
 
     /// Chains the cap segments (entry → exit) into the cap polygon; falls back to an angular sort (without
@@ -473,14 +554,16 @@ impl ClipPoly {
             let l = self.face_corners(f);
             let a = self.verts[l[0].v as usize] - r;
             let mut area = Vector3::zeros();
-            for k in 1..l.len() - 1 {
-                let b = self.verts[l[k].v as usize] - r;
-                let c = self.verts[l[k + 1].v as usize] - r;
+            // Each fan triangle's third corner is the next one's second.
+            let mut b = self.verts[l[1].v as usize] - r;
+            for cn in &l[2..] {
+                let c = self.verts[cn.v as usize] - r;
                 let cr = (b - a).cross(&(c - a));
                 area += cr;
                 let det = a.dot(&cr);
                 v6 += det;
                 m += det * (a + b + c);
+                b = c;
             }
             per_face(f, 0.5 * area);
         }
@@ -505,4 +588,30 @@ impl ClipPoly {
         }
         0.5 * s
     }
+}
+
+/// Vertex where edge (i, o) crosses the plane (i strictly inside at distance di, o strictly outside at
+/// distance dout), created once per edge so both faces share it exactly.
+#[inline(always)]
+fn intersection(
+    verts: &mut Vec<Vector3<f64>>,
+    edge_map: &mut Vec<(u64, u32)>,
+    i: u32,
+    o: u32,
+    di: f64,
+    dout: f64,
+) -> u32 {
+    let key = ((i.min(o) as u64) << 32) | i.max(o) as u64;
+    if let Some(&(_, v)) = edge_map.iter().find(|e| e.0 == key) {
+        return v;
+    }
+    // Interpolate from the inside end point so the result does not depend on the traversal direction.
+    let t = di / (di - dout);
+    let pi = verts[i as usize];
+    let p = pi + (verts[o as usize] - pi) * t;
+    let idx = verts.len() as u32;
+    // No distance is stored for it: the point lies on this plane, and the next clip computes its own.
+    verts.push(p);
+    edge_map.push((key, idx));
+    idx
 }

@@ -1,0 +1,136 @@
+//! Bad input through `orchestrator check` (which runs each participant's `--check`): every error
+//! names the file and the place (key, line, element or stone) and exits with code 2, before any
+//! shared memory or run folder is made.
+
+mod common;
+
+use common::*;
+
+/// drop-on-block with the block from its Gmsh file, and edits applied.
+fn scenario_with(edits: &[(&str, &str)]) -> String {
+    let mut s = shipped_scenario("drop-on-block-oofem.toml")
+        .replace("command = [\"../plugins/oofem/oofem-participant\"]\n", "");
+    for (from, to) in edits {
+        assert!(s.contains(from), "scenario lacks {from:?}");
+        s = s.replace(from, to);
+    }
+    s
+}
+
+fn files(mesh: String, stones: String) -> Vec<(&'static str, String)> {
+    vec![
+        ("drop-on-block-block.msh", mesh),
+        ("drop-on-block-stone.json", stones),
+    ]
+}
+
+fn shipped_files() -> Vec<(&'static str, String)> {
+    files(
+        shipped_scenario("drop-on-block-block.msh"),
+        shipped_scenario("drop-on-block-stone.json"),
+    )
+}
+
+fn refused(text: &str, files: &[(&str, String)], fragments: &[&str]) {
+    let (code, _, stderr) = check_with_files(text, files);
+    assert_eq!(code, Some(2), "{stderr}");
+    for f in fragments {
+        assert!(stderr.contains(f), "stderr lacks {f:?}:\n{stderr}");
+    }
+}
+
+#[test]
+fn the_unchanged_scenario_passes() {
+    let (code, _, stderr) = check_with_files(&scenario_with(&[]), &shipped_files());
+    assert_eq!(code, Some(0), "{stderr}");
+}
+
+#[test]
+fn malformed_toml_names_the_line() {
+    refused(
+        &scenario_with(&[("[dem]", "[dem")]),
+        &shipped_files(),
+        &["scenario.toml:"],
+    );
+}
+
+#[test]
+fn negative_densities_name_the_key() {
+    let text = scenario_with(&[("density = 2400.0", "density = -2400.0")]);
+    refused(
+        &text,
+        &shipped_files(),
+        &["fem: ", "fem.material.density", "-2400"],
+    );
+    let text = scenario_with(&[("density = 2600.0 ", "density = -2600.0 ")]);
+    refused(&text, &shipped_files(), &["dem: ", "stone", "density"]);
+}
+
+/// A tet with two nodes swapped (negative volume) is refused naming the element.
+#[test]
+fn inverted_tet_names_the_element() {
+    let mesh = shipped_scenario("drop-on-block-block.msh");
+    let mut lines: Vec<String> = mesh.lines().map(String::from).collect();
+    let k = lines
+        .iter()
+        .position(|l| l.split_whitespace().nth(1) == Some("4"))
+        .unwrap();
+    let mut f: Vec<String> = lines[k].split_whitespace().map(String::from).collect();
+    let id = f[0].clone();
+    let n = f.len();
+    f.swap(n - 1, n - 2);
+    lines[k] = f.join(" ");
+    let stones = shipped_scenario("drop-on-block-stone.json");
+    refused(
+        &scenario_with(&[]),
+        &files(lines.join("\n") + "\n", stones),
+        &["fem: ", "inverted", &format!("source element {id}")],
+    );
+}
+
+/// An 8-node hexahedron in the mesh is refused naming the file and line.
+#[test]
+fn unsupported_element_names_the_line() {
+    let mesh = shipped_scenario("drop-on-block-block.msh");
+    let mut lines: Vec<String> = mesh.lines().map(String::from).collect();
+    let at = lines.iter().position(|l| l == "$Elements").unwrap();
+    let count: usize = lines[at + 1].parse().unwrap();
+    lines[at + 1] = (count + 1).to_string();
+    lines.insert(
+        at + 2 + count,
+        format!("{} 5 2 1 1 1 2 7 6 26 27 32 31", count + 1),
+    );
+    let stones = shipped_scenario("drop-on-block-stone.json");
+    refused(
+        &scenario_with(&[]),
+        &files(lines.join("\n") + "\n", stones),
+        &["fem: ", "drop-on-block-block.msh:", "element type 5"],
+    );
+}
+
+/// A flat (degenerate) stone is refused naming the file and the stone.
+#[test]
+fn degenerate_stone_names_the_stone() {
+    let flat = r#"{"format":"dem-stones","version":1,"stones":[{"material":"stone",
+        "vertices":[[0,0,0],[0.05,0,0],[0,0.05,0],[0.05,0.05,0]],"position":[0.1,0.1,0.3],
+        "orientation":[1,0,0,0],"velocity":[0,0,0],"angular_velocity":[0,0,0],"motion":"free"}]}"#;
+    refused(
+        &scenario_with(&[]),
+        &files(
+            shipped_scenario("drop-on-block-block.msh"),
+            flat.to_string(),
+        ),
+        &["dem: ", "drop-on-block-stone.json", "stones[0]"],
+    );
+}
+
+/// dt above the FEM's critical step is refused before the first step, naming both numbers.
+#[test]
+fn dt_above_the_critical_step_is_refused() {
+    let text = scenario_with(&[("duration = 0.15 ", "steps = 10\ndt = 1e-3\n#")]);
+    let r = start_with_files("bad-dt", &text, &shipped_files())
+        .wait(std::time::Duration::from_secs(60));
+    r.assert_code(2);
+    r.assert_message(&["simulation.dt = 1e-3 s exceeds the", "critical time step"]);
+    r.assert_clean();
+}
