@@ -32,3 +32,124 @@ pub fn monotonic_ns() -> u64 {
     }
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
+
+pub mod session {
+    //! A coupled run driven in-process through `protocol::coordinator`, for benchmarks: the
+    //! caller plays the orchestrator and times the rounds itself.
+
+    use std::path::Path;
+    use std::process::{Child, Command, Stdio};
+    use std::time::Duration;
+
+    use protocol::coordinator::Coordinator;
+    use protocol::{CommandKind, PROTOCOL_VERSION, Role, RunId, StatusKind};
+
+    /// Two participant processes set up and ready for steps.
+    pub struct Session {
+        coord: Coordinator,
+        children: Vec<Child>,
+        _dir: tempfile::TempDir,
+        step: u64,
+    }
+
+    fn cmd(kind: CommandKind) -> protocol::Command {
+        protocol::Command {
+            kind: kind as u32,
+            protocol_version: PROTOCOL_VERSION,
+            ..Default::default()
+        }
+    }
+
+    impl Session {
+        /// Writes `config` as the scenario (with `files` copied beside it), starts `programs`
+        /// (DEM, FEM) as participants of a fresh run named after `name`, and sets them up.
+        /// Panics on any failure: this is benchmark scaffolding.
+        pub fn start(
+            name: &str,
+            config: &str,
+            programs: [&str; 2],
+            files: &[(&str, &Path)],
+        ) -> Session {
+            let dir = tempfile::tempdir().expect("tempdir");
+            for (to, from) in files {
+                std::fs::copy(from, dir.path().join(to)).expect("copy file");
+            }
+            let sc = dir.path().join("bench.toml");
+            std::fs::write(&sc, config).expect("write scenario");
+            let run = RunId::new(&format!("bench-{name}-{}", std::process::id())).expect("run id");
+            let mut coord = Coordinator::create(&run).expect("create services");
+            let children = Role::ALL
+                .iter()
+                .zip(programs)
+                .map(|(role, program)| {
+                    let out = dir.path().join(role.as_str());
+                    std::fs::create_dir_all(&out).expect("out dir");
+                    Command::new(program)
+                        .args(["--run", run.as_str(), "--role", role.as_str(), "--config"])
+                        .arg(&sc)
+                        .arg("--out")
+                        .arg(&out)
+                        .stdin(Stdio::null())
+                        .stdout(Stdio::null())
+                        .spawn()
+                        .expect("start participant")
+                })
+                .collect();
+            // Long enough for a participant that first creates its Python environment.
+            let t = Duration::from_secs(600);
+            coord.wait(&Role::ALL, t, &mut |_| None).expect("hello");
+            for role in [Role::Fem, Role::Dem] {
+                coord
+                    .send(role, cmd(CommandKind::Setup))
+                    .expect("send setup");
+                let r = coord.wait(&[role], t, &mut |_| None).expect("ready");
+                assert_eq!(
+                    r[0].status.kind,
+                    StatusKind::Ready as u32,
+                    "{}",
+                    r[0].status.message()
+                );
+            }
+            Session {
+                coord,
+                children,
+                _dir: dir,
+                step: 0,
+            }
+        }
+
+        /// One serial coupled step: Step to DEM, Done; Step to FEM, Done.
+        pub fn round(&mut self, dt: f64) {
+            let mut c = cmd(CommandKind::Step);
+            c.step = self.step;
+            c.time = self.step as f64 * dt;
+            c.dt = dt;
+            for role in Role::ALL {
+                self.coord.send(role, c).expect("send step");
+                let r = self
+                    .coord
+                    .wait(&[role], Duration::from_secs(30), &mut |_| None)
+                    .expect("done");
+                assert_eq!(
+                    r[0].status.kind,
+                    StatusKind::Done as u32,
+                    "{}",
+                    r[0].status.message()
+                );
+                assert_eq!(r[0].status.step, self.step);
+            }
+            self.step += 1;
+        }
+    }
+
+    impl Drop for Session {
+        fn drop(&mut self) {
+            for role in Role::ALL {
+                let _ = self.coord.send(role, cmd(CommandKind::Stop));
+            }
+            for c in &mut self.children {
+                let _ = c.wait();
+            }
+        }
+    }
+}
