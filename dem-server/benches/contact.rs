@@ -4,12 +4,15 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use dem::ballast::generator::{random_rotation, random_stone};
 use dem::contact::geometry::{Placed, Scratch, poly_poly};
+use dem::contact::overlap_search::offset_for_overlap;
 use dem::contact::sat::{SepAxis, separated};
 use dem::geom::Polyhedron;
 use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
 use std::hint::black_box;
 
+/// The benchmark's placement: B offset along a fixed oblique direction for an overlap of `frac`
+/// of the smaller volume.
 fn overlapping_pair(
     a: &Polyhedron,
     b: &Polyhedron,
@@ -17,27 +20,7 @@ fn overlapping_pair(
     rb: Matrix3<f64>,
     frac: f64,
 ) -> Vector3<f64> {
-    // Bisection on the centre distance along a fixed direction for an overlap of `frac` of the smaller volume.
-    let dir = Vector3::new(0.3, 0.5, 0.8).normalize();
-    let mut s = Scratch::default();
-    let target = frac * a.volume.min(b.volume);
-    let (mut lo, mut hi) = (0.0, a.radius + b.radius);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        let pa = Placed {
-            shape: a,
-            pos: Vector3::zeros(),
-            rot: ra,
-        };
-        let pb = Placed {
-            shape: b,
-            pos: dir * mid,
-            rot: rb,
-        };
-        let v = poly_poly(&pa, &pb, &mut s).map_or(0.0, |g| g.volume);
-        if v > target { lo = mid } else { hi = mid }
-    }
-    dir * lo
+    offset_for_overlap(a, b, ra, rb, Vector3::new(0.3, 0.5, 0.8).normalize(), frac)
 }
 
 fn bench(c: &mut Criterion) {

@@ -3,6 +3,7 @@
 pub mod geometry;
 pub mod law;
 pub mod material;
+pub mod overlap_search;
 pub mod sat;
 
 pub use geometry::{ContactGeom, Placed, Scratch};
