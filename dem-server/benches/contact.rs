@@ -2,31 +2,16 @@
 //! cube pair and a separated (SAT-rejected) stone pair are measured in the same run as baselines.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use dem::ballast::generator::{random_rotation, random_stone};
 use dem::contact::geometry::{Placed, Scratch, poly_poly};
-use dem::contact::overlap_search::offset_for_overlap;
+use dem::contact::overlap_search::ReferencePair;
 use dem::contact::sat::{SepAxis, separated};
 use dem::geom::Polyhedron;
 use nalgebra::{Matrix3, Vector3};
-use rand::SeedableRng;
 use std::hint::black_box;
 
-/// The benchmark's placement: B offset along a fixed oblique direction for an overlap of `frac`
-/// of the smaller volume.
-fn overlapping_pair(
-    a: &Polyhedron,
-    b: &Polyhedron,
-    ra: Matrix3<f64>,
-    rb: Matrix3<f64>,
-    frac: f64,
-) -> Vector3<f64> {
-    offset_for_overlap(a, b, ra, rb, Vector3::new(0.3, 0.5, 0.8).normalize(), frac)
-}
-
 fn bench(c: &mut Criterion) {
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
-    let (a, _) = random_stone(&mut rng, 0.04, 0.7, 0.65).unwrap();
-    let (b, _) = random_stone(&mut rng, 0.04, 0.7, 0.65).unwrap();
+    let pair = ReferencePair::new().unwrap();
+    let (a, b) = (&pair.a, &pair.b);
     eprintln!(
         "stones: {} and {} faces, {} and {} vertices",
         a.n_faces(),
@@ -34,19 +19,7 @@ fn bench(c: &mut Criterion) {
         a.vertices.len(),
         b.vertices.len()
     );
-    let ra = random_rotation(&mut rng).to_rotation_matrix().into_inner();
-    let rb = random_rotation(&mut rng).to_rotation_matrix().into_inner();
-    let off = overlapping_pair(&a, &b, ra, rb, 0.02);
-    let pa = Placed {
-        shape: &a,
-        pos: Vector3::new(0.1, 0.2, 0.3),
-        rot: ra,
-    };
-    let pb = Placed {
-        shape: &b,
-        pos: Vector3::new(0.1, 0.2, 0.3) + off,
-        rot: rb,
-    };
+    let (pa, pb) = pair.placed();
     let mut s = Scratch::default();
     let g = poly_poly(&pa, &pb, &mut s).unwrap();
     eprintln!(
@@ -81,9 +54,9 @@ fn bench(c: &mut Criterion) {
     });
 
     let far = Placed {
-        shape: &b,
-        pos: pa.pos + off * 1.6,
-        rot: rb,
+        shape: b,
+        pos: pair.pos_a + (pair.pos_b - pair.pos_a) * 1.6,
+        rot: pair.rot_b,
     };
     let mut cache = SepAxis::None;
     let sep = separated(&pa, &far, &mut cache);

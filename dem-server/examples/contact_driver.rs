@@ -4,23 +4,11 @@
 
 use dem::ballast::generator::{random_rotation, random_stone, unit_vector};
 use dem::contact::geometry::{NormalRule, Placed, Scratch, poly_planes, poly_poly};
-use dem::contact::overlap_search::offset_for_overlap;
+use dem::contact::overlap_search::ReferencePair;
 use dem::geom::Polyhedron;
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use std::hint::black_box;
-
-/// The benchmark's placement: B offset along a fixed oblique direction for an overlap of `frac`
-/// of the smaller volume.
-fn overlapping_pair(
-    a: &Polyhedron,
-    b: &Polyhedron,
-    ra: Matrix3<f64>,
-    rb: Matrix3<f64>,
-    frac: f64,
-) -> Vector3<f64> {
-    offset_for_overlap(a, b, ra, rb, Vector3::new(0.3, 0.5, 0.8).normalize(), frac)
-}
 
 fn hash(h: &mut u64, x: f64) {
     *h = (*h ^ x.to_bits()).wrapping_mul(0x100000001b3);
@@ -31,22 +19,8 @@ fn main() {
     let mode = args.get(1).map_or("bench", |s| s.as_str());
     if mode == "bench" {
         let n: usize = args.get(2).map_or(100_000, |s| s.parse().unwrap());
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
-        let (a, _) = random_stone(&mut rng, 0.04, 0.7, 0.65).unwrap();
-        let (b, _) = random_stone(&mut rng, 0.04, 0.7, 0.65).unwrap();
-        let ra = random_rotation(&mut rng).to_rotation_matrix().into_inner();
-        let rb = random_rotation(&mut rng).to_rotation_matrix().into_inner();
-        let off = overlapping_pair(&a, &b, ra, rb, 0.02);
-        let pa = Placed {
-            shape: &a,
-            pos: Vector3::new(0.1, 0.2, 0.3),
-            rot: ra,
-        };
-        let pb = Placed {
-            shape: &b,
-            pos: Vector3::new(0.1, 0.2, 0.3) + off,
-            rot: rb,
-        };
+        let pair = ReferencePair::new().unwrap();
+        let (pa, pb) = pair.placed();
         let mut s = Scratch::default();
         let mut acc = 0.0;
         for _ in 0..n {

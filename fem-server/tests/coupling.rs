@@ -145,22 +145,7 @@ fn threads_are_deterministic() {
 fn interface_and_monitors() {
     let mut m = common::model(SLEEPER);
     let itf = m.interface().clone();
-    let vol: f64 = itf
-        .triangles
-        .iter()
-        .map(|t| {
-            let p = t.map(|i| itf.coords[i as usize]);
-            let e1 = [0, 1, 2].map(|k| p[1][k] - p[0][k]);
-            let e2 = [0, 1, 2].map(|k| p[2][k] - p[0][k]);
-            let n = [
-                e1[1] * e2[2] - e1[2] * e2[1],
-                e1[2] * e2[0] - e1[0] * e2[2],
-                e1[0] * e2[1] - e1[1] * e2[0],
-            ];
-            let c = [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0);
-            (c[0] * n[0] + c[1] * n[1] + c[2] * n[2]) / 6.0
-        })
-        .sum();
+    let vol = common::enclosed_volume(&itf.coords, &itf.triangles);
     assert!((vol - m.mesh().volume()).abs() < 1e-12 * vol);
     for (k, &n) in itf.nodes.iter().enumerate() {
         assert_eq!(itf.coords[k], m.mesh().nodes[n as usize]);

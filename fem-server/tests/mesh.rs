@@ -1,29 +1,16 @@
 //! Mesh checks: box mesher, sleeper generator, Gmsh reader, element validation, boundary faces.
 
+mod common;
+
 use std::path::Path;
 
 use fem::Mesh;
 use fem::mesh::{boxmesh, gmsh, sleeper};
 
-/// Divergence theorem with the boundary faces: sum over faces of (c . n) A / 3 = V, where c is
-/// the face centroid and n A = ((v1 - v0) x (v2 - v0)) / 2 the outward area vector. Exact for
-/// flat faces, so it holds to round-off only if every face is oriented outward.
+/// Volume enclosed by the boundary faces: equals the mesh volume to round-off only if every
+/// boundary face is oriented outward (see `common::enclosed_volume`).
 fn boundary_volume(mesh: &Mesh) -> f64 {
-    mesh.boundary_faces()
-        .iter()
-        .map(|f| {
-            let p = f.map(|i| mesh.nodes[i as usize]);
-            let e1 = [0, 1, 2].map(|k| p[1][k] - p[0][k]);
-            let e2 = [0, 1, 2].map(|k| p[2][k] - p[0][k]);
-            let n = [
-                e1[1] * e2[2] - e1[2] * e2[1],
-                e1[2] * e2[0] - e1[0] * e2[2],
-                e1[0] * e2[1] - e1[1] * e2[0],
-            ];
-            let c = [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0);
-            (c[0] * n[0] + c[1] * n[1] + c[2] * n[2]) / 6.0
-        })
-        .sum()
+    common::enclosed_volume(&mesh.nodes, &mesh.boundary_faces())
 }
 
 /// Checks: the box mesher gives 6 tets per hex, all positive, exactly filling the box, with

@@ -38,3 +38,56 @@ pub fn offset_for_overlap(
     }
     dir * lo
 }
+
+/// Two ballast-like stones (nominal size 40 mm, I/L 0.7, S/I 0.65, seed 5) in random
+/// orientations, placed with a 2 % overlap: the reference pair of the contact benchmark and the
+/// profiling driver, so both measure exactly the same contact.
+pub struct ReferencePair {
+    pub a: Polyhedron,
+    pub b: Polyhedron,
+    pub rot_a: Matrix3<f64>,
+    pub rot_b: Matrix3<f64>,
+    /// Centroid positions (m, world frame).
+    pub pos_a: Vector3<f64>,
+    pub pos_b: Vector3<f64>,
+}
+
+impl ReferencePair {
+    /// Builds the pair (deterministic).
+    pub fn new() -> crate::Result<ReferencePair> {
+        use crate::ballast::generator::{random_rotation, random_stone};
+        use rand::SeedableRng;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let (a, _) = random_stone(&mut rng, 0.04, 0.7, 0.65)?;
+        let (b, _) = random_stone(&mut rng, 0.04, 0.7, 0.65)?;
+        let rot_a = random_rotation(&mut rng).to_rotation_matrix().into_inner();
+        let rot_b = random_rotation(&mut rng).to_rotation_matrix().into_inner();
+        let dir = Vector3::new(0.3, 0.5, 0.8).normalize();
+        let off = offset_for_overlap(&a, &b, rot_a, rot_b, dir, 0.02);
+        let pos_a = Vector3::new(0.1, 0.2, 0.3);
+        Ok(ReferencePair {
+            pos_b: pos_a + off,
+            a,
+            b,
+            rot_a,
+            rot_b,
+            pos_a,
+        })
+    }
+
+    /// The two stones as placed bodies.
+    pub fn placed(&self) -> (Placed<'_>, Placed<'_>) {
+        (
+            Placed {
+                shape: &self.a,
+                pos: self.pos_a,
+                rot: self.rot_a,
+            },
+            Placed {
+                shape: &self.b,
+                pos: self.pos_b,
+                rot: self.rot_b,
+            },
+        )
+    }
+}

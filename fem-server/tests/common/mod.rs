@@ -78,3 +78,24 @@ pub fn patch_mesh() -> fem::Mesh {
     });
     mesh
 }
+
+/// Volume enclosed by triangles (divergence theorem: sum over faces of (c . n) A / 3, with c the
+/// face centroid and n A = ((v1 - v0) x (v2 - v0)) / 2 the area vector). Exact for flat faces, so
+/// it equals the body's volume to round-off only if every face is oriented outward.
+pub fn enclosed_volume(coords: &[[f64; 3]], triangles: &[[u32; 3]]) -> f64 {
+    triangles
+        .iter()
+        .map(|t| {
+            let p = t.map(|i| coords[i as usize]);
+            let e1 = [0, 1, 2].map(|k| p[1][k] - p[0][k]);
+            let e2 = [0, 1, 2].map(|k| p[2][k] - p[0][k]);
+            let n = [
+                e1[1] * e2[2] - e1[2] * e2[1],
+                e1[2] * e2[0] - e1[0] * e2[2],
+                e1[0] * e2[1] - e1[1] * e2[0],
+            ];
+            let c = [0, 1, 2].map(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0);
+            (c[0] * n[0] + c[1] * n[1] + c[2] * n[2]) / 6.0
+        })
+        .sum()
+}
