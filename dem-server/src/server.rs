@@ -15,7 +15,7 @@ use protocol::{FailCode, Kinematics, Vec3};
 use crate::config::read_scenario;
 use crate::error::DemError;
 use crate::output::OutputWriter;
-use crate::scene::Scene;
+use crate::scene::{Monitors, Scene};
 
 /// File name of the DEM's part of a coupled checkpoint.
 pub const CHECKPOINT_FILE: &str = "dem.ckpt";
@@ -40,6 +40,8 @@ pub struct DemParticipant {
     positions: Vec<[f64; 3]>,
     velocities: Vec<[f64; 3]>,
     forces: Vec<[f64; 3]>,
+    /// Monitors of the last step (computed once per step: they walk every body).
+    last: Option<Monitors>,
 }
 
 /// Setup errors: bad or missing input (keys, stone files, degenerate stones) is a configuration
@@ -64,6 +66,7 @@ impl DemParticipant {
             positions: Vec::new(),
             velocities: Vec::new(),
             forces: Vec::new(),
+            last: None,
         }
     }
 }
@@ -155,6 +158,7 @@ impl DemSolver for DemParticipant {
                 ),
             ));
         }
+        self.last = Some(m);
         let r = if s.output {
             writer.write(scene)
         } else {
@@ -170,10 +174,12 @@ impl DemSolver for DemParticipant {
     }
 
     fn monitors(&self) -> Vec<f64> {
-        let Some(scene) = &self.scene else {
+        let Some(m) = self
+            .last
+            .or_else(|| self.scene.as_ref().map(Scene::monitors))
+        else {
             return Vec::new();
         };
-        let m = scene.monitors();
         vec![
             m.fem_force.x,
             m.fem_force.y,
