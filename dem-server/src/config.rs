@@ -9,7 +9,9 @@ use serde::Deserialize;
 
 use crate::ballast::generator::{StoneSpec, lattice_placements, random_stones};
 use crate::ballast::grading::Grading;
+use crate::ballast::packing::rain_placements;
 use crate::contact::Material;
+use crate::deposition::{DepositionConfig, Settled, key_of_file, settled_bed};
 use crate::error::{DemError, Result};
 use crate::scene::{Container, Scene};
 use crate::wall::{Wall, box_walls};
@@ -67,6 +69,9 @@ pub struct DemConfig {
     /// Stones file to load (format in FORMATS.md), relative to the scenario file's folder.
     #[serde(default)]
     pub stones_file: Option<PathBuf>,
+    /// Settle the stones before the run (and cache the settled bed).
+    #[serde(default)]
+    pub deposition: Option<DepositionConfig>,
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -91,6 +96,9 @@ pub struct ContainerConfig {
     /// Material name. Default: the first material.
     #[serde(default)]
     pub material: Option<String>,
+    /// Material of the floor (e.g. rough subgrade under frictionless symmetry walls). Default: `material`.
+    #[serde(default)]
+    pub floor_material: Option<String>,
 }
 
 fn yes() -> bool {
@@ -132,9 +140,23 @@ pub struct BallastConfig {
     /// Grading: [[sieve size (m), fraction passing by mass (0..1)], …]. Default EN 13450 31.5/50.
     #[serde(default)]
     pub grading: Option<Vec<[f64; 2]>>,
-    /// Region [lo, hi] (m) whose horizontal extent receives the lattice. Default: the container.
+    /// Region [lo, hi] (m) whose horizontal extent receives the stones. Default: the container.
     #[serde(default)]
     pub region: Option<[[f64; 3]; 2]>,
+    /// How the stones are placed: "lattice" (a cubic lattice of pitch 2·max radius, layer above layer, for a
+    /// dynamic fall) or "rain" (lowered one by one onto the heap until they touch: a gap-free loose heap that
+    /// settles quickly; the region's x and y bounds act as walls). Default "lattice".
+    #[serde(default)]
+    pub placement: Placement,
+}
+
+/// `[dem.ballast] placement`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    #[default]
+    Lattice,
+    Rain,
 }
 
 fn one() -> u64 {
@@ -178,6 +200,10 @@ fn unit() -> f64 {
     1.0
 }
 
+/// Gap (m) the rain packing leaves between a stone and the walls and stones it comes to rest on: small against
+/// the stones (mm) and closed within a few steps of settling.
+const RAIN_CLEARANCE: f64 = 1e-4;
+
 /// Reads a scenario file; errors name the file, and toml's messages keep the line, column and key path.
 pub fn read_scenario(path: &Path) -> Result<ScenarioFile> {
     let text = std::fs::read_to_string(path).map_err(|source| DemError::Io {
@@ -195,6 +221,40 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 }
 
 impl DemConfig {
+    /// Builds the scene and, with a `[dem.deposition]` table, settles it (or takes the settled bed from the
+    /// cache). Returns the scene and what the deposition did.
+    pub fn build_settled(&self, base: &Path) -> Result<(Scene, Option<Settled>)> {
+        let mut scene = self.build(base)?;
+        let Some(dep) = &self.deposition else {
+            return Ok((scene, None));
+        };
+        let settled = settled_bed(&mut scene, dep, &self.bed_key(base)?)?;
+        Ok((scene, Some(settled)))
+    }
+
+    /// Canonical text of everything that determines the deposited bed: this table without the keys that act
+    /// only after deposition (or not on the physics), and the content of the stones file.
+    fn bed_key(&self, base: &Path) -> Result<String> {
+        let mut c = self.clone();
+        c.command = None;
+        c.solver = None;
+        c.threads = None;
+        c.damping = 0.0;
+        c.fem_thickness_factor = 0.0;
+        c.fem_material = None;
+        if let Some(d) = &mut c.deposition {
+            d.cache = false;
+            d.cache_dir = None;
+            d.gap = None;
+        }
+        let mut key = format!("{c:?}");
+        if let Some(f) = &self.stones_file {
+            key.push('\n');
+            key.push_str(&key_of_file(&base.join(f))?);
+        }
+        Ok(key)
+    }
+
     fn material(&self, scene: &Scene, name: &Option<String>, key: &str) -> Result<u32> {
         match name {
             None => Ok(0),
@@ -207,6 +267,9 @@ impl DemConfig {
     /// Builds the scene: materials, walls, container, stones (loaded or generated). `base` is the folder of the
     /// scenario file, for relative paths.
     pub fn build(&self, base: &Path) -> Result<Scene> {
+        if let Some(d) = &self.deposition {
+            d.validate()?;
+        }
         if !(0.0..1.0).contains(&self.damping) {
             return Err(DemError::Config(format!(
                 "[dem] damping = {} must be in [0, 1)",
@@ -228,7 +291,15 @@ impl DemConfig {
                     "[dem.container] lo must be below hi on every axis".into(),
                 ));
             }
-            for w in box_walls(lo, hi, c.open_top, m) {
+            let floor = match &c.floor_material {
+                None => m,
+                name => self.material(&scene, name, "container.floor_material")?,
+            };
+            for (k, mut w) in box_walls(lo, hi, c.open_top, m).into_iter().enumerate() {
+                // box_walls puts the floor first.
+                if k == 0 {
+                    w.material = floor;
+                }
                 scene.add_wall(w);
             }
             scene.container = Some(Container {
@@ -275,7 +346,10 @@ impl DemConfig {
             };
             let mut rng = rand_pcg::Pcg64::seed_from_u64(b.seed);
             let stones = random_stones(&mut rng, &spec, b.count)?;
-            let places = lattice_placements(&mut rng, &stones, lo, hi);
+            let places = match b.placement {
+                Placement::Lattice => lattice_placements(&mut rng, &stones, lo, hi),
+                Placement::Rain => rain_placements(&mut rng, &stones, lo, hi, RAIN_CLEARANCE)?,
+            };
             for (s, p) in stones.into_iter().zip(places) {
                 scene.add_body(s, p, m);
             }

@@ -17,6 +17,7 @@ pub mod broad;
 pub mod checkpoint;
 pub mod config;
 pub mod contact;
+pub mod deposition;
 pub mod dynamics;
 pub mod error;
 pub mod fem_surface;

@@ -117,7 +117,11 @@ fn simulate(config: &Path, out: &Path, restart: Option<&Path>, quiet: bool) -> R
             .context("cannot set up the thread pool")?;
     }
     let base = config.parent().unwrap_or(Path::new("."));
-    let mut scene = dem_cfg.build(base).with_context(ctx)?;
+    let mut scene = match restart {
+        Some(_) => dem_cfg.build(base),
+        None => dem_cfg.build_settled(base).map(|(s, _)| s),
+    }
+    .with_context(ctx)?;
     if let Some(ck) = restart {
         let bytes = std::fs::read(ck)
             .with_context(|| format!("{}: cannot read checkpoint", ck.display()))?;
@@ -227,7 +231,9 @@ fn participant(args: &protocol::cli::ParticipantArgs) -> Result<()> {
                 .dem
                 .with_context(|| format!("{}: missing [dem] table", config.display()))?;
             let base = config.parent().unwrap_or(Path::new("."));
-            let scene = cfg.build(base)?;
+            let scene = cfg
+                .build(base)
+                .with_context(|| format!("{}", config.display()))?;
             eprintln!(
                 "{}: [dem] ok: {} stones, critical dt {:e} s",
                 config.display(),

@@ -98,16 +98,41 @@ pub struct OutputWriter {
 impl OutputWriter {
     /// Creates the folder and the series `stones.pvd`, `contacts.pvd`, `monitors.csv`.
     pub fn new(dir: &Path) -> Result<Self> {
+        Self::open(dir, None)
+    }
+
+    /// Continues the series in `dir` after a restart from a checkpoint of `scene` (its step and
+    /// time): rows and frames written after the checkpoint by the interrupted run are dropped, the
+    /// earlier ones kept, and frame numbering goes on after the kept frames.
+    pub fn resume(dir: &Path, scene: &Scene) -> Result<Self> {
+        Self::open(dir, Some((scene.step_count, scene.time)))
+    }
+
+    fn open(dir: &Path, resume: Option<(u64, f64)>) -> Result<Self> {
         std::fs::create_dir_all(dir).map_err(|source| DemError::Io {
             path: dir.into(),
             source,
         })?;
+        let (stones, contacts, csv) = match resume {
+            None => (
+                PvdSeries::new(&dir.join("stones.pvd")),
+                PvdSeries::new(&dir.join("contacts.pvd")),
+                CsvSeries::create(&dir.join("monitors.csv"), &MONITOR_HEADER),
+            ),
+            Some((step, time)) => (
+                PvdSeries::resume(&dir.join("stones.pvd"), time).map_err(err)?,
+                PvdSeries::resume(&dir.join("contacts.pvd"), time).map_err(err)?,
+                CsvSeries::resume(&dir.join("monitors.csv"), &MONITOR_HEADER, 0, |s| {
+                    s <= step as f64
+                }),
+            ),
+        };
         Ok(OutputWriter {
             dir: dir.into(),
-            stones: PvdSeries::new(&dir.join("stones.pvd")),
-            contacts: PvdSeries::new(&dir.join("contacts.pvd")),
-            csv: CsvSeries::create(&dir.join("monitors.csv"), &MONITOR_HEADER).map_err(err)?,
-            count: 0,
+            count: stones.len(),
+            stones,
+            contacts,
+            csv: csv.map_err(err)?,
         })
     }
 

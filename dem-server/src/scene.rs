@@ -116,6 +116,42 @@ impl Scene {
             .collect();
     }
 
+    /// Replaces the material groups (same count and order: bodies keep their group indices).
+    pub fn set_materials(&mut self, materials: Vec<Material>) -> Result<()> {
+        if materials.len() != self.materials.len() {
+            return Err(DemError::Config(format!(
+                "{} materials given for {} groups",
+                materials.len(),
+                self.materials.len()
+            )));
+        }
+        self.materials = materials;
+        self.update_pair_materials();
+        Ok(())
+    }
+
+    /// Keeps only the bodies for which `keep` is true (and their shapes); contacts start anew.
+    pub fn retain_bodies(&mut self, keep: impl Fn(&Body) -> bool) {
+        let kept: Vec<Body> = self.bodies.iter().filter(|b| keep(b)).cloned().collect();
+        let mut shapes = Vec::with_capacity(kept.len());
+        let mut map = vec![u32::MAX; self.shapes.len()];
+        self.bodies = kept
+            .into_iter()
+            .map(|mut b| {
+                let old = b.shape as usize;
+                if map[old] == u32::MAX {
+                    map[old] = shapes.len() as u32;
+                    shapes.push(self.shapes[old].clone());
+                }
+                b.shape = map[old];
+                b
+            })
+            .collect();
+        self.shapes = shapes;
+        self.pairs.clear();
+        self.built = false;
+    }
+
     /// Index of the material called `name`.
     pub fn material_index(&self, name: &str) -> Option<u32> {
         self.materials

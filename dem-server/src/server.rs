@@ -13,6 +13,7 @@ use protocol::driver::{DemSetup, DemSolver, SetupInfo, SolverError, StepInfo};
 use protocol::{FailCode, Kinematics, Vec3};
 
 use crate::config::read_scenario;
+use crate::deposition::place_under;
 use crate::error::DemError;
 use crate::output::OutputWriter;
 use crate::scene::{Monitors, Scene};
@@ -87,7 +88,16 @@ impl DemSolver for DemParticipant {
                 .build_global();
         }
         let base = self.config.parent().unwrap_or(Path::new("."));
-        let mut scene = cfg.build(base).map_err(setup_error)?;
+        // A resumed run restores the whole scene from its checkpoint: no deposition then.
+        let in_file = |e: DemError| {
+            let mut s = setup_error(e);
+            s.message = format!("{}: {}", self.config.display(), s.message);
+            s
+        };
+        let mut scene = match &info.restore_from {
+            Some(_) => cfg.build(base).map_err(in_file)?,
+            None => cfg.build_settled(base).map_err(in_file)?.0,
+        };
         match &info.restore_from {
             Some(dir) => {
                 let path = dir.join(CHECKPOINT_FILE);
@@ -101,14 +111,28 @@ impl DemSolver for DemParticipant {
                     SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
                 })?;
             }
-            None => scene
-                .set_fem_surface(&interface.nodes, &interface.triangles)
-                .map_err(setup_error)?,
+            None => {
+                if let Some(gap) = cfg.deposition.as_ref().and_then(|d| d.gap) {
+                    let dz = place_under(&mut scene, &interface.nodes, gap).map_err(setup_error)?;
+                    tracing::info!(
+                        shift = dz,
+                        gap,
+                        "ballast bed placed under the FEM interface"
+                    );
+                }
+                scene
+                    .set_fem_surface(&interface.nodes, &interface.triangles)
+                    .map_err(setup_error)?
+            }
         }
-        let mut writer = OutputWriter::new(&self.out).map_err(setup_error)?;
-        if info.restore_from.is_none() {
-            writer.write(&scene).map_err(setup_error)?;
-        }
+        let writer = match &info.restore_from {
+            Some(_) => OutputWriter::resume(&self.out, &scene).map_err(setup_error)?,
+            None => {
+                let mut w = OutputWriter::new(&self.out).map_err(setup_error)?;
+                w.write(&scene).map_err(setup_error)?;
+                w
+            }
+        };
         let n = interface.nodes.len();
         self.positions = vec![[0.0; 3]; n];
         self.velocities = vec![[0.0; 3]; n];

@@ -100,6 +100,25 @@ pub fn load(scene: &mut Scene, path: &Path) -> Result<()> {
         let pts: Vec<Vector3<f64>> = s.vertices.iter().map(|v| Vector3::from(*v)).collect();
         let (poly, local) =
             Polyhedron::from_vertices(&pts).map_err(|e| fmt(format!("stones[{k}]: {e}")))?;
+        // The stone is the convex hull of its vertices: a vertex strictly inside the hull means the
+        // listed shape was not convex, and the hull would silently be another stone.
+        let tol = 1e-9 * poly.radius;
+        let r_inv = local.rotation.inverse();
+        for (j, p) in pts.iter().enumerate() {
+            let q = r_inv * (p - local.centroid);
+            let outermost = poly
+                .normals
+                .iter()
+                .zip(&poly.offsets)
+                .map(|(n, d)| n.dot(&q) - d)
+                .fold(f64::NEG_INFINITY, f64::max);
+            if outermost < -tol {
+                return Err(fmt(format!(
+                    "stones[{k}]: vertex {j} lies {:.3e} m inside the convex hull of the others: a stone must be convex (its vertices the corners of a convex polyhedron)",
+                    -outermost
+                )));
+            }
+        }
         let [w, x, y, z] = s.orientation;
         let q = Quaternion::new(w, x, y, z);
         if !(q.norm() > 0.0) {

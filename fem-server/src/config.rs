@@ -84,10 +84,14 @@ pub enum MeshConfig {
         /// Hexahedra per axis (each split into 6 tets).
         divisions: Option<[usize; 3]>,
     },
-    /// B70-like sleeper; parts `base`, `top`, `rail_seat_left`, `rail_seat_right`, `end_left`, `end_right`.
+    /// B70-like sleeper; parts `base`, `top`, `rail_seat_left`, `rail_seat_right`, `end_left`, `end_right`
+    /// (and `centre_plane` for a half sleeper).
     Sleeper {
         /// Target element size (m).
         size: f64,
+        /// Only the half y >= 0, with the cut face as part `centre_plane`; default false.
+        #[serde(default)]
+        half: bool,
     },
 }
 

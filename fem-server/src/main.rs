@@ -41,6 +41,15 @@ enum Command {
         /// Scenario TOML file.
         config: PathBuf,
     },
+    /// Write the mesh of the scenario's `[fem] mesh` (file or generator, without the box `sets`)
+    /// as a Gmsh 2.2 ASCII file, e.g. for another FEM participant.
+    Mesh {
+        /// Scenario TOML file.
+        config: PathBuf,
+        /// Output `.msh` file.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 fn main() -> std::process::ExitCode {
@@ -92,6 +101,12 @@ fn real_main() -> anyhow::Result<()> {
                 .with_context(|| format!("solve {}", config.display()))?;
             bar.finish_and_clear();
             println!("{}", serde_json::to_string_pretty(&summary)?);
+        }
+        Command::Mesh { config, out } => {
+            let scenario = fem::Scenario::load(&config)?;
+            let mesh = fem::model::source_mesh(scenario.fem()?, &scenario.base_dir)
+                .with_context(|| format!("{}", config.display()))?;
+            fem::mesh::gmsh_write::write_msh22(&mesh, &out)?;
         }
         Command::Info { config } => {
             let scenario = fem::Scenario::load(&config)?;

@@ -98,7 +98,21 @@ pub struct Model {
 
 /// Builds the mesh described by the config (paths relative to `base_dir`) and adds the box sets.
 pub fn build_mesh(cfg: &FemConfig, base_dir: &Path) -> Result<Mesh> {
-    let mut mesh = match &cfg.mesh {
+    let mut mesh = source_mesh(cfg, base_dir)?;
+    let boundary = mesh.boundary_faces();
+    for s in &cfg.sets {
+        let (lo, hi) = (s.min, s.max);
+        let tol = 1e-9 * (0..3).map(|k| (hi[k] - lo[k]).abs()).fold(1e-12, f64::max);
+        mesh.add_part_where(&s.name, &boundary, |p| {
+            (0..3).all(|k| p[k] >= lo[k] - tol && p[k] <= hi[k] + tol)
+        });
+    }
+    Ok(mesh)
+}
+
+/// The validated mesh of the config's `mesh` source (file or generator), without the box sets.
+pub fn source_mesh(cfg: &FemConfig, base_dir: &Path) -> Result<Mesh> {
+    let mesh = match &cfg.mesh {
         MeshConfig::Gmsh { path } => gmsh::read_msh(&base_dir.join(path))?,
         MeshConfig::Box {
             min,
@@ -117,17 +131,9 @@ pub fn build_mesh(cfg: &FemConfig, base_dir: &Path) -> Result<Mesh> {
             };
             boxmesh::box_mesh(*min, *max, n)?
         }
-        MeshConfig::Sleeper { size } => sleeper::sleeper_mesh(*size)?,
+        MeshConfig::Sleeper { size, half } => sleeper::sleeper_mesh(*size, *half)?,
     };
     mesh.validate()?;
-    let boundary = mesh.boundary_faces();
-    for s in &cfg.sets {
-        let (lo, hi) = (s.min, s.max);
-        let tol = 1e-9 * (0..3).map(|k| (hi[k] - lo[k]).abs()).fold(1e-12, f64::max);
-        mesh.add_part_where(&s.name, &boundary, |p| {
-            (0..3).all(|k| p[k] >= lo[k] - tol && p[k] <= hi[k] + tol)
-        });
-    }
     Ok(mesh)
 }
 
@@ -638,6 +644,21 @@ impl Model {
         for f in &fe {
             for c in 0..3 {
                 s[c] += f[c];
+            }
+        }
+        s
+    }
+
+    /// Sum (N) of the prescribed nodal and surface loads at the current time: the external load without
+    /// gravity and coupling forces.
+    pub fn applied_load(&self) -> [f64; 3] {
+        let mut s = [0.0; 3];
+        for l in &self.loads {
+            let f = l.function.eval(self.time);
+            for p in &l.force {
+                for c in 0..3 {
+                    s[c] += f * p[c];
+                }
             }
         }
         s

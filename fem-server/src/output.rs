@@ -78,46 +78,21 @@ impl OutputWriter {
         let header = Self::header(cfg);
         let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
         let csv_path = dir.join("fem_history.csv");
-        let csv = if resume && csv_path.exists() {
+        let csv = if resume {
             // Drop rows written after the checkpoint by the interrupted run, so none is doubled.
-            let text = std::fs::read_to_string(&csv_path).map_err(|source| FemError::Io {
-                path: csv_path.clone(),
-                source,
-            })?;
             let steps = model.steps() as f64;
-            let mut kept = String::new();
-            for (k, line) in text.lines().enumerate() {
-                let step = line.split(',').nth(1).and_then(|s| s.parse::<f64>().ok());
-                if k == 0 || step.is_some_and(|s| s <= steps) {
-                    kept.push_str(line);
-                    kept.push('\n');
-                }
-            }
-            cosim_io::write_atomic(&csv_path, kept.as_bytes()).map_err(|source| FemError::Io {
-                path: csv_path.clone(),
-                source,
-            })?;
-            CsvSeries::append(&csv_path, &hdr)
+            CsvSeries::resume(&csv_path, &hdr, 1, |s| s <= steps)
         } else {
             CsvSeries::create(&csv_path, &hdr)
         }
         .map_err(|e| out_err(&csv_path, e))?;
-        let mut pvd = PvdSeries::new(&dir.join("fem.pvd"));
-        if resume {
+        let pvd_path = dir.join("fem.pvd");
+        let pvd = if resume {
             // Re-list the VTU files written before the checkpoint.
-            let mut old: Vec<(f64, PathBuf)> = Vec::new();
-            if let Ok(text) = std::fs::read_to_string(dir.join("fem.pvd")) {
-                for line in text.lines() {
-                    let t = attr(line, "timestep").and_then(|s| s.parse::<f64>().ok());
-                    if let (Some(t), Some(f)) = (t, attr(line, "file")) {
-                        old.push((t, PathBuf::from(f)));
-                    }
-                }
-            }
-            for (t, f) in old.into_iter().filter(|(t, _)| *t <= model.time()) {
-                pvd.add(t, &f).map_err(|e| out_err(dir, e))?;
-            }
-        }
+            PvdSeries::resume(&pvd_path, model.time()).map_err(|e| out_err(dir, e))?
+        } else {
+            PvdSeries::new(&pvd_path)
+        };
         Ok(OutputWriter {
             dir: dir.to_path_buf(),
             pvd,
@@ -176,12 +151,4 @@ impl OutputWriter {
         })?;
         Ok(path)
     }
-}
-
-/// Value of `name="..."` in an XML line.
-fn attr<'a>(line: &'a str, name: &str) -> Option<&'a str> {
-    let key = format!("{name}=\"");
-    let start = line.find(&key)? + key.len();
-    let len = line[start..].find('"')?;
-    Some(&line[start..start + len])
 }

@@ -178,6 +178,7 @@ impl FemSolver for FemParticipant {
         }
         model_values.extend(model.total_external_load());
         model_values.push(model.kinetic_energy());
+        model_values.extend(model.applied_load());
         model_values.truncate(MAX_MONITORS);
         model_values
     }
@@ -207,8 +208,9 @@ impl FemSolver for FemParticipant {
     }
 }
 
-/// Monitor names: mean displacement of each chosen set, total external load, kinetic energy
-/// (at most [`MAX_MONITORS`]). Reactions are not monitored every step (each costs a force
+/// Monitor names: mean displacement of each chosen set, total external load (prescribed loads,
+/// gravity and coupling forces), kinetic energy, applied load (the prescribed loads alone), at most
+/// [`MAX_MONITORS`]. Reactions are not monitored every step (each costs a force
 /// assembly); they are in `fem_history.csv` on the output steps.
 fn monitor_names(cfg: &crate::config::OutputConfig) -> Vec<String> {
     let mut names: Vec<String> = cfg
@@ -216,7 +218,12 @@ fn monitor_names(cfg: &crate::config::OutputConfig) -> Vec<String> {
         .iter()
         .flat_map(|s| ["ux", "uy", "uz"].map(|c| format!("{s}_{c}")))
         .collect();
-    names.extend(["fext_x", "fext_y", "fext_z", "kinetic"].map(String::from));
+    names.extend(
+        [
+            "fext_x", "fext_y", "fext_z", "kinetic", "load_x", "load_y", "load_z",
+        ]
+        .map(String::from),
+    );
     names.truncate(MAX_MONITORS);
     names
 }

@@ -37,7 +37,7 @@ fn box_mesh_is_valid_and_closed() {
 /// profile, and rail-seat surfaces of exactly 0.15 x 0.17 m centred 1.5 m apart on the top.
 #[test]
 fn sleeper_geometry_mass_and_parts() {
-    let m = sleeper::sleeper_mesh(0.04).expect("sleeper");
+    let m = sleeper::sleeper_mesh(0.04, false).expect("sleeper");
     m.validate().expect("valid");
     let v = m.volume();
     for rho in [2400.0, 2500.0] {
@@ -104,6 +104,57 @@ fn sleeper_geometry_mass_and_parts() {
             .flatten()
             .all(|&i| m.nodes[i as usize][2] == 0.0)
     );
+}
+
+/// Checks: the half sleeper is the y >= 0 half of the full one (same mesh lines, so exactly half
+/// the volume, up to round-off), and its cut face `centre_plane` is the plane y = 0 with an area of
+/// the profile's side view, integral of h(x) dx (exact: h is piecewise linear and the grid has a
+/// line at every kink).
+#[test]
+fn half_sleeper_is_the_half_with_a_centre_plane() {
+    let full = sleeper::sleeper_mesh(0.05, false).expect("full");
+    let half = sleeper::sleeper_mesh(0.05, true).expect("half");
+    half.validate().expect("valid");
+    assert!((2.0 * half.volume() - full.volume()).abs() < 1e-12 * full.volume());
+    assert!(half.nodes.iter().all(|p| p[1] >= -1e-15));
+    let cut = &half.surfaces["centre_plane"];
+    let mut area = 0.0;
+    for f in cut {
+        let p = f.map(|i| half.nodes[i as usize]);
+        assert!(p.iter().all(|q| q[1].abs() < 1e-15));
+        let (e1, e2) = (
+            [p[1][0] - p[0][0], p[1][2] - p[0][2]],
+            [p[2][0] - p[0][0], p[2][2] - p[0][2]],
+        );
+        area += 0.5 * (e1[0] * e2[1] - e1[1] * e2[0]).abs();
+    }
+    let breaks = [-1.3, -0.55, -0.35, 0.35, 0.55, 1.3];
+    let side: f64 = breaks
+        .windows(2)
+        .map(|w| 0.5 * (w[1] - w[0]) * (sleeper::section(w[0]).2 + sleeper::section(w[1]).2))
+        .sum();
+    assert!((area - side).abs() < 1e-12, "cut area {area} vs {side}");
+    assert_eq!(
+        half.node_sets["centre_plane"].len(),
+        full.nodes.iter().filter(|p| p[1] == 0.0).count()
+    );
+}
+
+/// Checks: a generated mesh written as Gmsh 2.2 and read back by our reader is the same mesh
+/// (nodes bit for bit, tetrahedra, every surface and node set), so another FEM code given the file
+/// solves exactly our nodes and elements.
+#[test]
+fn gmsh_export_round_trips() {
+    let m = sleeper::sleeper_mesh(0.08, true).expect("half sleeper");
+    let back = fem::mesh::gmsh::parse_msh(&fem::mesh::gmsh_write::msh22_text(&m)).expect("parse");
+    assert_eq!(back.nodes, m.nodes);
+    assert_eq!(back.tets, m.tets);
+    for (name, tris) in &m.surfaces {
+        assert_eq!(&back.surfaces[name], tris, "surface {name}");
+    }
+    for (name, set) in &m.node_sets {
+        assert_eq!(&back.node_sets[name], set, "set {name}");
+    }
 }
 
 const NODES: [[f64; 3]; 8] = [

@@ -48,6 +48,37 @@ impl CsvSeries {
         })
     }
 
+    /// Continues a series after a restart from a checkpoint: keeps the header and the rows whose
+    /// value in column `step_column` satisfies `keep` (the rows up to the checkpoint; a row cut
+    /// short by a crash is dropped), rewrites the file atomically and opens it for appending.
+    /// A missing file is created.
+    pub fn resume(
+        path: &Path,
+        header: &[&str],
+        step_column: usize,
+        keep: impl Fn(f64) -> bool,
+    ) -> Result<Self, Error> {
+        let text = match std::fs::read_to_string(path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Self::create(path, header);
+            }
+            Err(e) => return Err(Error::io(path, e)),
+        };
+        let mut kept = String::with_capacity(text.len());
+        for (i, line) in text.lines().enumerate() {
+            let fields: Vec<&str> = line.split(',').collect();
+            let complete = fields.len() == header.len();
+            let step = fields.get(step_column).and_then(|v| v.parse::<f64>().ok());
+            if i == 0 || (complete && step.is_some_and(&keep)) {
+                kept.push_str(line);
+                kept.push('\n');
+            }
+        }
+        crate::write_atomic(path, kept.as_bytes()).map_err(|e| Error::io(path, e))?;
+        Self::append(path, header)
+    }
+
     /// Appends one row; `values.len()` must equal the number of header columns.
     /// Numbers are written with Rust's shortest round-trip formatting, so they read back exactly.
     pub fn row(&mut self, values: &[f64]) -> Result<(), Error> {
@@ -105,5 +136,20 @@ mod tests {
         a.row(&[2.0, 3.0]).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap().lines().count(), 3);
         assert!(CsvSeries::append(&p, &["t", "y"]).is_err());
+    }
+
+    /// Resuming keeps the rows the predicate accepts and drops a row cut short by a crash, then
+    /// appends after them.
+    #[test]
+    fn resume_keeps_rows_up_to_the_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.csv");
+        std::fs::write(&p, "step,x\n1.0,10.0\n2.0,20.0\n3.0,30.0\n4.0\n").unwrap();
+        let mut s = CsvSeries::resume(&p, &["step", "x"], 0, |n| n <= 2.0).unwrap();
+        s.row(&[3.0, 31.0]).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            "step,x\n1.0,10.0\n2.0,20.0\n3.0,31.0\n"
+        );
     }
 }

@@ -21,6 +21,25 @@ impl PvdSeries {
         }
     }
 
+    /// Continues the series at `path` after a restart from a checkpoint at time `t_max` (s): keeps
+    /// the entries of the existing file with time <= `t_max` and rewrites it (later entries were
+    /// written after the checkpoint and are superseded). A missing or unreadable file starts empty.
+    pub fn resume(path: &Path, t_max: f64) -> Result<Self, Error> {
+        let mut s = PvdSeries::new(path);
+        if let Ok(text) = std::fs::read_to_string(path) {
+            for line in text.lines() {
+                let t = attr(line, "timestep").and_then(|v| v.parse::<f64>().ok());
+                if let (Some(t), Some(f)) = (t, attr(line, "file"))
+                    && t <= t_max
+                {
+                    s.entries.push((t, xml_unescape(f)));
+                }
+            }
+            s.write()?;
+        }
+        Ok(s)
+    }
+
     /// Number of entries so far.
     pub fn len(&self) -> usize {
         self.entries.len()
@@ -43,6 +62,11 @@ impl PvdSeries {
         let rel = file.strip_prefix(dir).unwrap_or(file);
         self.entries
             .push((time, rel.to_string_lossy().into_owned()));
+        self.write()
+    }
+
+    /// Rewrites the collection file with the current entries.
+    fn write(&self) -> Result<(), Error> {
         let mut xml = String::from(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
         );
@@ -65,9 +89,46 @@ pub(crate) fn xml_escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// The value of attribute `name` in one line of XML, if present.
+fn attr<'a>(line: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let start = line.find(&key)? + key.len();
+    let len = line[start..].find('"')?;
+    Some(&line[start..start + len])
+}
+
+fn xml_unescape(s: &str) -> String {
+    s.replace("&quot;", "\"")
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&amp;", "&")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A resumed series keeps the entries up to the checkpoint time (file names with XML
+    /// metacharacters included) and drops the later ones.
+    #[test]
+    fn resume_keeps_entries_up_to_the_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.pvd");
+        let mut s = PvdSeries::new(&path);
+        for (k, t) in [0.0, 0.5, 1.0].iter().enumerate() {
+            s.add(*t, Path::new(&format!("a&b_{k}.vtu"))).unwrap();
+        }
+        let r = PvdSeries::resume(&path, 0.5).unwrap();
+        assert_eq!(
+            r.entries,
+            vec![
+                (0.0, "a&b_0.vtu".to_string()),
+                (0.5, "a&b_1.vtu".to_string())
+            ]
+        );
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("a&amp;b_1.vtu") && !text.contains("a&amp;b_2.vtu"));
+    }
 
     #[test]
     fn lists_entries_relative_to_collection() {

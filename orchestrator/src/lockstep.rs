@@ -13,6 +13,7 @@ use protocol::{
 
 use crate::exit::{Exit, RunError};
 use crate::launch::{self, Participant};
+use crate::plots::PlotData;
 use crate::resume::{self, CheckpointMeta, Resume};
 use crate::scenario::{Length, Scenario};
 use crate::signals;
@@ -34,6 +35,8 @@ pub struct Summary {
     pub dt: f64,
     pub simulated: f64,
     pub wall: Duration,
+    /// Lines of the derived report (cycles), as added to summary.txt.
+    pub report: Vec<String>,
 }
 
 /// The participant processes, indexed by [`Role::index`].
@@ -145,11 +148,42 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
     drop(procs);
     coord.cleanup_dead_nodes();
     drop(coord);
-    // Plots of whatever was computed, also after a failure (they are derived outputs).
+    // Derived outputs of whatever was computed, also after a failure: the cycle report, then the plots.
     let csv = out.join("monitors.csv");
-    if csv.exists() && !sc.plots.is_empty() {
-        let specs: Vec<_> = sc.plots.iter().map(|(p, _)| p.clone()).collect();
-        match crate::plots::write_plots(&csv, &specs, out) {
+    if let (true, Some((spec, _))) = (csv.exists(), &sc.cycles) {
+        match crate::cycles::write_cycles(&csv, spec, out) {
+            Ok(rows) => {
+                let lines = crate::cycles::summary_lines(spec, &rows);
+                if let Ok(s) = &mut result {
+                    let path = out.join("summary.txt");
+                    let mut text = std::fs::read_to_string(&path).unwrap_or_default();
+                    for l in &lines {
+                        text.push_str(l);
+                        text.push('\n');
+                    }
+                    if let Err(e) = cosim_io::write_atomic(&path, text.as_bytes()) {
+                        tracing::warn!("cannot add the cycle report to summary.txt: {e}");
+                    }
+                    s.report = lines;
+                }
+            }
+            Err(m) => tracing::warn!("cycle report not written: {m}"),
+        }
+    }
+    for (data, file) in [
+        (PlotData::Monitors, csv),
+        (PlotData::Cycles, out.join(crate::cycles::FILE)),
+    ] {
+        let specs: Vec<_> = sc
+            .plots
+            .iter()
+            .filter(|(p, _)| p.data == data)
+            .map(|(p, _)| p.clone())
+            .collect();
+        if specs.is_empty() || !file.exists() {
+            continue;
+        }
+        match crate::plots::write_plots(&file, &specs, out) {
             Ok(files) => tracing::info!(count = files.len(), "plots written"),
             Err(m) => tracing::warn!("plots not written: {m}"),
         }
@@ -297,6 +331,8 @@ fn drive(
         coord.send(role, setup).map_err(|e| {
             RunError::new(Exit::Internal, format!("cannot send Setup to {role}: {e}"))
         })?;
+        // Setup can take minutes (a DEM depositing its ballast bed): say where its progress shows.
+        tracing::info!(%role, log = %procs.logs[role.index()].display(), "participant setting up (progress in its log)");
         let r = wait_for(coord, procs, &[role], setup_timeout, phase)?;
         expect(&r[0], StatusKind::Ready, None, phase)?;
         critical[role.index()] = r[0].status.critical_dt;
@@ -319,8 +355,30 @@ fn drive(
     let mut header: Vec<&str> = vec!["step", "time"];
     header.extend(monitor_names.iter().flatten().map(String::as_str));
     let columns: Vec<String> = header.iter().map(|h| h.to_string()).collect();
+    let bad = |line: usize, m: String| {
+        RunError::new(
+            Exit::BadScenario,
+            format!("{}:{line}: {m}", sc.path.display()),
+        )
+    };
+    if let Some((c, line)) = &sc.cycles {
+        c.check(&columns).map_err(|m| bad(*line, m))?;
+    }
     for (plot, line) in &sc.plots {
-        plot.check(&columns).map_err(|m| {
+        let available = match (plot.data, &sc.cycles) {
+            (PlotData::Monitors, _) => columns.clone(),
+            (PlotData::Cycles, Some((c, _))) => c.header(),
+            (PlotData::Cycles, None) => {
+                return Err(bad(
+                    *line,
+                    format!(
+                        "plot '{}': data = \"cycles\" needs a [cycles] table",
+                        plot.file
+                    ),
+                ));
+            }
+        };
+        plot.check(&available).map_err(|m| {
             RunError::new(
                 Exit::BadScenario,
                 format!("{}:{line}: {m}", sc.path.display()),
@@ -330,11 +388,8 @@ fn drive(
     let csv_path = opts.out.join("monitors.csv");
     let mut csv = match first {
         0 => CsvSeries::create(&csv_path, &header),
-        _ => {
-            // Drop the rows the interrupted run wrote after its checkpoint, then append.
-            truncate_rows(&csv_path, first).map_err(|e| RunError::new(Exit::Internal, e))?;
-            CsvSeries::append(&csv_path, &header)
-        }
+        // Drop the rows the interrupted run wrote after its checkpoint, then append.
+        _ => CsvSeries::resume(&csv_path, &header, 0, |n| n < first as f64),
     }
     .map_err(|e| RunError::new(Exit::Internal, e.to_string()))?;
 
@@ -450,6 +505,7 @@ fn drive(
         dt,
         simulated: done_steps as f64 * dt,
         wall: start.elapsed(),
+        report: Vec::new(),
     };
     let text = format!(
         "steps = {}\ndt = {:e}\nsimulated_time = {:e}\nwall_time_s = {:.3}\nsteps_per_second = {:.1}\ninterrupted = {interrupted}\n",
@@ -573,20 +629,4 @@ fn choose_dt(sc: &Scenario, resumed: Option<f64>, critical: [f64; 2]) -> Result<
             ),
         )),
     }
-}
-
-/// Rewrites a monitors CSV keeping the header and the rows of steps before `first`.
-fn truncate_rows(path: &Path, first: u64) -> Result<(), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut kept = String::with_capacity(text.len());
-    for (i, line) in text.lines().enumerate() {
-        let step = line.split(',').next().and_then(|v| v.parse::<f64>().ok());
-        if i == 0 || step.is_some_and(|n| n < first as f64) {
-            kept.push_str(line);
-            kept.push('\n');
-        }
-    }
-    cosim_io::write_atomic(path, kept.as_bytes())
-        .map_err(|e| format!("cannot rewrite {}: {e}", path.display()))
 }

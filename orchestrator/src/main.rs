@@ -1,21 +1,14 @@
 //! `orchestrator`: launches a coupled DEM–FEM run from a scenario file and drives it in lockstep.
 
-mod exit;
-mod launch;
-mod lockstep;
-mod plots;
-mod resume;
-mod scenario;
-mod signals;
-
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use protocol::{Role, RunId};
 
-use crate::exit::{Exit, RunError};
-use crate::scenario::Scenario;
+use orchestrator::exit::{Exit, RunError};
+use orchestrator::scenario::Scenario;
+use orchestrator::{launch, lockstep, resume, signals};
 
 #[derive(Parser)]
 #[command(
@@ -192,6 +185,9 @@ fn execute(
         rate,
         out.display()
     );
+    for line in &summary.report {
+        println!("  {line}");
+    }
     Ok(())
 }
 

@@ -25,6 +25,19 @@ pub struct PlotSpec {
     pub x_scale: f64,
     #[serde(default = "one")]
     pub y_scale: f64,
+    /// Which series: "monitors" (every step, `monitors.csv`) or "cycles" (one row per load cycle,
+    /// `cycles.csv`, with columns `cycle`, `time` and the `[cycles]` columns). Default "monitors".
+    #[serde(default)]
+    pub data: PlotData,
+}
+
+/// `[[plot]] data`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlotData {
+    #[default]
+    Monitors,
+    Cycles,
 }
 
 fn one() -> f64 {
@@ -60,7 +73,7 @@ impl PlotSpec {
 }
 
 /// Reads a CSV of numbers with a header line.
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
+pub(crate) fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut lines = text.lines();
@@ -206,6 +219,7 @@ mod tests {
             y_label: Some("settlement (mm)".into()),
             x_scale: 1.0,
             y_scale: -1000.0,
+            data: PlotData::Monitors,
         };
         let files = write_plots(&csv, std::slice::from_ref(&spec), dir.path()).unwrap();
         let png = std::fs::read(&files[0]).unwrap();

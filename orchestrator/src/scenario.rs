@@ -29,6 +29,8 @@ struct File {
     /// `[[plot]]`: PNG plots of monitor columns written into the run folder.
     #[serde(default)]
     plot: Vec<Spanned<crate::plots::PlotSpec>>,
+    /// `[cycles]`: per-cycle report of a cyclically loaded run.
+    cycles: Option<Spanned<crate::cycles::CycleSpec>>,
 }
 
 /// `[simulation]`: how long, how fine, which scheme, and the run's limits.
@@ -90,6 +92,8 @@ pub struct Scenario {
     pub commands: [Option<Vec<String>>; 2],
     /// The `[[plot]]` tables with the line each starts on.
     pub plots: Vec<(crate::plots::PlotSpec, usize)>,
+    /// The `[cycles]` table and its line.
+    pub cycles: Option<(crate::cycles::CycleSpec, usize)>,
 }
 
 impl Scenario {
@@ -117,7 +121,12 @@ impl Scenario {
         };
         let file: File = toml::from_str(&text).map_err(|e| {
             let line = e.span().map(|s| line_of(&text, s.start));
-            err(line, e.message().trim().to_string())
+            // toml's message names what was wrong but not always the key: quote the line.
+            let quoted = line
+                .and_then(|l| text.lines().nth(l - 1))
+                .map(|l| format!(" (in `{}`)", l.trim()))
+                .unwrap_or_default();
+            err(line, format!("{}{quoted}", e.message().trim()))
         })?;
         let at = |span: std::ops::Range<usize>| Some(line_of(&text, span.start));
         let sim = &file.simulation;
@@ -211,6 +220,11 @@ impl Scenario {
                     Some(c) => Ok(Some(c.get_ref().clone())),
                 }
             };
+        if let Some(c) = &file.cycles {
+            c.get_ref()
+                .check_values()
+                .map_err(|m| err(at(c.span()), m))?;
+        }
         Ok(Scenario {
             path: path.to_path_buf(),
             length,
@@ -227,6 +241,10 @@ impl Scenario {
                 .iter()
                 .map(|p| (p.get_ref().clone(), line_of(&text, p.span().start)))
                 .collect(),
+            cycles: file
+                .cycles
+                .as_ref()
+                .map(|c| (c.get_ref().clone(), line_of(&text, c.span().start))),
             text,
         })
     }

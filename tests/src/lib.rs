@@ -41,6 +41,7 @@ pub mod session {
     use std::process::{Child, Command, Stdio};
     use std::time::Duration;
 
+    pub use protocol::Scheme;
     use protocol::coordinator::Coordinator;
     use protocol::{CommandKind, PROTOCOL_VERSION, Role, RunId, StatusKind};
 
@@ -50,6 +51,7 @@ pub mod session {
         children: Vec<Child>,
         _dir: tempfile::TempDir,
         step: u64,
+        scheme: Scheme,
     }
 
     fn cmd(kind: CommandKind) -> protocol::Command {
@@ -70,6 +72,19 @@ pub mod session {
             programs: [&str; 2],
             files: &[(&str, &Path)],
         ) -> Session {
+            Self::start_with(name, config, programs, files, Scheme::Serial, &[])
+        }
+
+        /// Like [`Session::start`], with a coupling scheme and extra environment variables for the
+        /// participants.
+        pub fn start_with(
+            name: &str,
+            config: &str,
+            programs: [&str; 2],
+            files: &[(&str, &Path)],
+            scheme: Scheme,
+            env: &[(&str, &Path)],
+        ) -> Session {
             let dir = tempfile::tempdir().expect("tempdir");
             for (to, from) in files {
                 std::fs::copy(from, dir.path().join(to)).expect("copy file");
@@ -85,6 +100,7 @@ pub mod session {
                     let out = dir.path().join(role.as_str());
                     std::fs::create_dir_all(&out).expect("out dir");
                     Command::new(program)
+                        .envs(env.iter().copied())
                         .args(["--run", run.as_str(), "--role", role.as_str(), "--config"])
                         .arg(&sc)
                         .arg("--out")
@@ -98,10 +114,10 @@ pub mod session {
             // Long enough for a participant that first creates its Python environment.
             let t = Duration::from_secs(600);
             coord.wait(&Role::ALL, t, &mut |_| None).expect("hello");
+            let mut setup = cmd(CommandKind::Setup);
+            setup.scheme = scheme as u32;
             for role in [Role::Fem, Role::Dem] {
-                coord
-                    .send(role, cmd(CommandKind::Setup))
-                    .expect("send setup");
+                coord.send(role, setup).expect("send setup");
                 let r = coord.wait(&[role], t, &mut |_| None).expect("ready");
                 assert_eq!(
                     r[0].status.kind,
@@ -115,28 +131,38 @@ pub mod session {
                 children,
                 _dir: dir,
                 step: 0,
+                scheme,
             }
         }
 
-        /// One serial coupled step: Step to DEM, Done; Step to FEM, Done.
+        /// One coupled step as the orchestrator drives it. Serial: Step to DEM, Done; Step to FEM,
+        /// Done. Parallel: Step to both, both Done.
         pub fn round(&mut self, dt: f64) {
             let mut c = cmd(CommandKind::Step);
             c.step = self.step;
             c.time = self.step as f64 * dt;
             c.dt = dt;
-            for role in Role::ALL {
-                self.coord.send(role, c).expect("send step");
+            let groups: &[&[Role]] = match self.scheme {
+                Scheme::Serial => &[&[Role::Dem], &[Role::Fem]],
+                Scheme::Parallel => &[&Role::ALL],
+            };
+            for roles in groups {
+                for &role in *roles {
+                    self.coord.send(role, c).expect("send step");
+                }
                 let r = self
                     .coord
-                    .wait(&[role], Duration::from_secs(30), &mut |_| None)
+                    .wait(roles, Duration::from_secs(30), &mut |_| None)
                     .expect("done");
-                assert_eq!(
-                    r[0].status.kind,
-                    StatusKind::Done as u32,
-                    "{}",
-                    r[0].status.message()
-                );
-                assert_eq!(r[0].status.step, self.step);
+                for s in &r {
+                    assert_eq!(
+                        s.status.kind,
+                        StatusKind::Done as u32,
+                        "{}",
+                        s.status.message()
+                    );
+                    assert_eq!(s.status.step, self.step);
+                }
             }
             self.step += 1;
         }

@@ -134,3 +134,104 @@ fn dt_above_the_critical_step_is_refused() {
     r.assert_message(&["simulation.dt = 1e-3 s exceeds the", "critical time step"]);
     r.assert_clean();
 }
+
+/// An unknown key in each table is refused naming the file, its line and the key.
+#[test]
+fn unknown_keys_name_the_line_and_key() {
+    for (anchor, bad, table) in [
+        (
+            "[simulation]\n",
+            "[simulation]\nstep_timout = 3\n",
+            "step_timout",
+        ),
+        ("[dem]\n", "[dem]\ndampng = 0.1\n", "dampng"),
+        ("[fem]\n", "[fem]\nyoung = 1e9\n", "young"),
+    ] {
+        let text = scenario_with(&[(anchor, bad)]);
+        let line = text.lines().position(|l| l.contains(table)).unwrap() + 1;
+        refused(&text, &shipped_files(), &["scenario.toml", table]);
+        // The orchestrator writes file:line, the participants toml's "at line N".
+        let (_, _, stderr) = check_with_files(&text, &shipped_files());
+        assert!(
+            stderr.contains(&format!(":{line}")) || stderr.contains(&format!("line {line}")),
+            "line {line} not named:\n{stderr}"
+        );
+    }
+}
+
+/// A value of the wrong type is refused naming the key.
+#[test]
+fn wrong_types_name_the_key() {
+    refused(
+        &scenario_with(&[("duration = 0.15 ", "duration = \"long\" ")]),
+        &shipped_files(),
+        &["scenario.toml", "duration"],
+    );
+    refused(
+        &scenario_with(&[("damping = 100.0", "damping = [100.0]")]),
+        &shipped_files(),
+        &["scenario.toml", "damping"],
+    );
+}
+
+/// A mesh file that does not exist is refused naming its path.
+#[test]
+fn missing_mesh_file_names_the_path() {
+    refused(
+        &scenario_with(&[("drop-on-block-block.msh", "no-such-block.msh")]),
+        &shipped_files(),
+        &["fem: ", "no-such-block.msh"],
+    );
+}
+
+/// A stone whose vertex list is not convex (a cube with its centre as a ninth vertex: the hull
+/// would silently drop it) is refused naming the file, the stone and the vertex.
+#[test]
+fn non_convex_stone_names_the_vertex() {
+    let dented = r#"{"format":"dem-stones","version":1,"stones":[{"material":"stone",
+        "vertices":[[0,0,0],[0.05,0,0],[0,0.05,0],[0.05,0.05,0],[0,0,0.05],[0.05,0,0.05],
+        [0,0.05,0.05],[0.05,0.05,0.05],[0.025,0.025,0.025]],"position":[0.1,0.1,0.3],
+        "orientation":[1,0,0,0],"velocity":[0,0,0],"angular_velocity":[0,0,0],"motion":"free"}]}"#;
+    refused(
+        &scenario_with(&[]),
+        &files(
+            shipped_scenario("drop-on-block-block.msh"),
+            dented.to_string(),
+        ),
+        &[
+            "dem: ",
+            "drop-on-block-stone.json",
+            "stones[0]: vertex 8",
+            "convex",
+        ],
+    );
+}
+
+/// Absurd values of the ballast–sleeper scenario's own tables are refused naming the key: a
+/// negative deposition time, a density scale below 1, a cycle period of zero.
+#[test]
+fn absurd_ballast_sleeper_values_name_the_key() {
+    let quick = shipped_scenario("ballast-sleeper-quick.toml");
+    for (from, to, key) in [
+        (
+            "duration = 0.3 ",
+            "duration = -0.3 ",
+            "[dem.deposition] duration",
+        ),
+        (
+            "density_scale = 4.0",
+            "density_scale = 0.5",
+            "density_scale",
+        ),
+        (
+            "period = 0.05\ncount = 2",
+            "period = 0.0\ncount = 2",
+            "cycles.period",
+        ),
+    ] {
+        assert!(quick.contains(from), "quick scenario lacks {from:?}");
+        let (code, _, stderr) = check_with_files(&quick.replace(from, to), &[]);
+        assert_eq!(code, Some(2), "{key}: {stderr}");
+        assert!(stderr.contains(key), "stderr lacks {key:?}:\n{stderr}");
+    }
+}

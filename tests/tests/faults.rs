@@ -72,10 +72,7 @@ fn kill_9_at_ten_steps_is_detected_and_resumable() {
     {
         let running = start_drop(&format!("kill-{i}"));
         running.wait_for_lines("monitors.csv", after, Duration::from_secs(60));
-        let pid: i32 = std::fs::read_to_string(running.out.join(format!("logs/{role}.pid")))
-            .ok()
-            .and_then(|s| s.trim().parse().ok())
-            .unwrap_or_else(|| participant_pid(&running, role));
+        let pid = running.participant_pid(role);
         // SAFETY: plain syscall on a participant the test's orchestrator started.
         unsafe { libc::kill(pid, libc::SIGKILL) };
         let t = Instant::now();
@@ -105,23 +102,6 @@ fn kill_9_at_ten_steps_is_detected_and_resumable() {
             "kill {i}: the resumed run differs from the uninterrupted one"
         );
     }
-}
-
-/// The process id of a participant from the orchestrator's log ("started participant role=...").
-fn participant_pid(running: &Running, role: &str) -> i32 {
-    let log = std::fs::read_to_string(running.out.join("logs/orchestrator.log")).unwrap();
-    let line = log
-        .lines()
-        .find(|l| l.contains("started participant") && l.contains(&format!("role={role}")))
-        .expect("start line in orchestrator.log");
-    line.split("pid=")
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap()
 }
 
 /// The FEM's output folder is replaced by a plain file mid-run (root ignores permission bits, so

@@ -1,4 +1,5 @@
-//! Soak: many coupled runs back to back must leave nothing behind. After a warm-up run (which
+//! Soak: many coupled runs back to back must leave nothing behind, with the test participants and
+//! with the real solvers on the quick ballast–sleeper scenario. After a warm-up run (which
 //! creates iceoryx2's per-domain management files, kept by design), 20 more runs must not grow the
 //! number of iceoryx2 files in /dev/shm and /tmp/iceoryx2, this process's open file descriptors,
 //! or the number of participant processes. This file holds one test so that no other test of
@@ -87,5 +88,27 @@ fn twenty_runs_leave_no_growth() {
     assert!(
         after.0 <= before.0 && after.1 <= before.1 && after.2 <= before.2 && after.3 <= before.3,
         "growth over 20 runs: (shm files, /tmp/iceoryx2 files, own fds, participant processes) {before:?} -> {after:?}"
+    );
+
+    // The same with the real solvers on the quick ballast–sleeper scenario (200 steps of it: what
+    // could leak is per run, not per step; the bed comes from the cache after the warm-up run).
+    let quick = shipped_scenario("ballast-sleeper-quick.toml").replace(
+        "duration = 0.23 ",
+        "steps = 200\ncheckpoint_interval = 100\n#",
+    );
+    let run_quick = |tag: &str| {
+        let r = start_with_files(tag, &quick, &[]).wait(std::time::Duration::from_secs(600));
+        r.assert_code(0);
+        r.assert_clean();
+    };
+    run_quick("soak-quick-warmup");
+    let before = snapshot();
+    for i in 0..20 {
+        run_quick(&format!("soak-quick-{i}"));
+    }
+    let after = snapshot();
+    assert!(
+        after.0 <= before.0 && after.1 <= before.1 && after.2 <= before.2 && after.3 <= before.3,
+        "growth over 20 quick ballast-sleeper runs: (shm files, /tmp/iceoryx2 files, own fds, participant processes) {before:?} -> {after:?}"
     );
 }

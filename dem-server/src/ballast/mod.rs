@@ -2,3 +2,4 @@
 
 pub mod generator;
 pub mod grading;
+pub mod packing;

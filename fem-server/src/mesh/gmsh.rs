@@ -16,18 +16,23 @@ pub fn read_msh(path: &Path) -> Result<Mesh> {
         path: path.to_path_buf(),
         source,
     })?;
-    let parsed = if is_binary_41(&text) {
-        super::gmsh_binary::parse_msh41_binary(&text)
-    } else {
-        parse_msh(&String::from_utf8_lossy(&text))
-    };
-    let mesh = parsed.map_err(|(line, msg)| FemError::MeshFormat {
+    let mesh = parse_msh_bytes(&text).map_err(|(line, msg)| FemError::MeshFormat {
         path: path.to_path_buf(),
         line,
         msg,
     })?;
     mesh.validate()?;
     Ok(mesh)
+}
+
+/// Parses the bytes of a `.msh` file, binary 4.1 or ASCII 2.2/4.1 (no validation of the tetrahedra);
+/// errors carry the 1-based line (or 0) and a message.
+pub fn parse_msh_bytes(bytes: &[u8]) -> PResult<Mesh> {
+    if is_binary_41(bytes) {
+        super::gmsh_binary::parse_msh41_binary(bytes)
+    } else {
+        parse_msh(&String::from_utf8_lossy(bytes))
+    }
 }
 
 /// True when the `$MeshFormat` line says version 4.1, file type 1 (binary).
@@ -49,7 +54,7 @@ fn is_binary_41(bytes: &[u8]) -> bool {
 }
 
 /// Parse result: errors carry a 1-based line (0 when the position is a byte offset in the message).
-pub(super) type PResult<T> = std::result::Result<T, (usize, String)>;
+pub type PResult<T> = std::result::Result<T, (usize, String)>;
 
 /// Line cursor over the file with 1-based line numbers for error messages.
 struct Lines<'a> {

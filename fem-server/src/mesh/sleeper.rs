@@ -49,17 +49,20 @@ fn x_axis(size: f64) -> Vec<f64> {
     xs
 }
 
-/// Meshes the sleeper with elements of about `size` (m) along each axis.
+/// Meshes the sleeper with elements of about `size` (m) along each axis; with `half`, only its half
+/// y >= 0 (for models symmetric about the sleeper's vertical centre plane y = 0).
 ///
 /// Named parts (node set and surface of each name): `base` (z = 0), `top`, `rail_seat_left`
 /// (top face, |x + 0.75| <= 0.075 m), `rail_seat_right` (|x - 0.75| <= 0.075 m), `end_left`,
-/// `end_right`.
-pub fn sleeper_mesh(size: f64) -> Result<Mesh> {
+/// `end_right`; with `half` also `centre_plane` (the cut face y = 0, where a symmetric model fixes
+/// the y displacement).
+pub fn sleeper_mesh(size: f64, half: bool) -> Result<Mesh> {
     let [_, ny, nz] = boxmesh::divisions_for_size([0.0; 3], [LENGTH, 0.30, 0.214], size)?;
     // Even number across the width so that y = 0 is a grid line (symmetric mesh).
     let ny = ny + ny % 2;
     let xs = x_axis(size);
-    let ts: Vec<f64> = (0..=ny).map(|j| j as f64 / ny as f64).collect();
+    let first = if half { ny / 2 } else { 0 };
+    let ts: Vec<f64> = (first..=ny).map(|j| j as f64 / ny as f64).collect();
     let rs: Vec<f64> = (0..=nz).map(|k| k as f64 / nz as f64).collect();
     let mut mesh = boxmesh::grid_mesh([&xs, &ts, &rs])?;
     for p in &mut mesh.nodes {
@@ -83,9 +86,16 @@ pub fn sleeper_mesh(size: f64) -> Result<Mesh> {
             mesh.surfaces.insert(to.into(), s);
         }
     }
+    // The sloped sides are not parts; the cut face of a half sleeper is.
     for name in ["ymin", "ymax"] {
-        mesh.node_sets.remove(name);
-        mesh.surfaces.remove(name);
+        let set = mesh.node_sets.remove(name);
+        let surface = mesh.surfaces.remove(name);
+        if half && name == "ymin" {
+            mesh.node_sets
+                .insert("centre_plane".into(), set.unwrap_or_default());
+            mesh.surfaces
+                .insert("centre_plane".into(), surface.unwrap_or_default());
+        }
     }
     let top = mesh.surfaces.get("top").cloned().unwrap_or_default();
     for (name, xc) in [

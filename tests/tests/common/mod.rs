@@ -95,6 +95,23 @@ impl Running {
         );
     }
 
+    /// The process id of a participant, from the orchestrator's log ("started participant role=...").
+    pub fn participant_pid(&self, role: &str) -> i32 {
+        let log = std::fs::read_to_string(self.out.join("logs/orchestrator.log")).unwrap();
+        let line = log
+            .lines()
+            .find(|l| l.contains("started participant") && l.contains(&format!("role={role}")))
+            .expect("start line in orchestrator.log");
+        line.split("pid=")
+            .nth(1)
+            .unwrap()
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    }
+
     /// Waits until `file` (relative to the run folder) has at least `lines` lines.
     pub fn wait_for_lines(&self, file: &str, lines: usize, limit: Duration) {
         let p = self.out.join(file);
@@ -213,6 +230,7 @@ impl Run {
     /// Runs `orchestrator resume` on this run's folder; panics (with stderr) unless it succeeds.
     pub fn resume(&self) {
         let o = Command::new(bin("orchestrator"))
+            .env("COSIM_CACHE_DIR", bin_dir().join("cosim-test-cache"))
             .args(["resume", "--quiet"])
             .arg(&self.out)
             .output()
@@ -241,6 +259,9 @@ pub fn start_with_files(tag: &str, text: &str, files: &[(&str, String)]) -> Runn
     let out = dir.path().join("out");
     let run_id = unique_id(tag);
     let child = Command::new(bin("orchestrator"))
+        // Deposited ballast beds are cached next to the binaries, shared by the tests of a build and
+        // never in the user's own cache.
+        .env("COSIM_CACHE_DIR", bin_dir().join("cosim-test-cache"))
         .args(["run", "--quiet", "--run-id", &run_id, "--out"])
         .arg(&out)
         .arg(&sc)

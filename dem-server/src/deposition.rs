@@ -1,0 +1,370 @@
+//! Deposition of a ballast bed before the coupled run: a damped settling of the generated stones under gravity,
+//! a cache of the settled bed keyed by everything that determines it, and the vertical placement of the bed
+//! just under the FEM interface (the sleeper is then "laid" on the bed by gravity in the coupled run).
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::{DemError, Result};
+use crate::scene::Scene;
+
+/// Format of a cached bed file; part of the cache key, bump it when the scene's serialisation or the settling
+/// changes.
+const BED_VERSION: u32 = 1;
+
+/// `[dem.deposition]`: settle the stones before the run (and cache the result).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepositionConfig {
+    /// Longest settling time (s). Default 0.5.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Settling ends early, but not before a tenth of `duration`, once every stone is slower than this (m/s).
+    /// Default 0.01.
+    #[serde(default = "default_speed")]
+    pub rest_speed: f64,
+    /// Cundall local damping during settling, in [0, 1). Default 0.4.
+    #[serde(default = "default_damping")]
+    pub damping: f64,
+    /// Settling time step (s). Default: the scene's critical step (of the scaled masses).
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// Density scaling of the settling: stones are `density_scale` times heavier while they settle, which
+    /// leaves the gravity-driven motion unchanged but allows a √density_scale times longer stable step. The
+    /// real masses are restored afterwards and the bed relaxes for `relax_duration` (the contacts, pressed
+    /// density_scale times harder, spring back). Default 1 (no scaling).
+    #[serde(default = "unit")]
+    pub density_scale: f64,
+    /// Friction angle (rad) of every material during settling, when lower than its own: a low value gives a
+    /// dense bed, as tamping does. Default: the materials' own.
+    #[serde(default)]
+    pub friction_angle: Option<f64>,
+    /// After settling, stones whose centroid lies higher than this (m, world z of the deposition) are removed
+    /// to level the bed's top; the rest then relaxes. Default: none removed.
+    #[serde(default)]
+    pub keep_below: Option<f64>,
+    /// Longest relaxation with the real masses and friction after the settling (s). Default 0.02.
+    #[serde(default = "default_relax")]
+    pub relax_duration: f64,
+    /// Cache the settled bed and reuse it when nothing that determines it changed. Default true.
+    #[serde(default = "yes")]
+    pub cache: bool,
+    /// Cache folder. Default `$COSIM_CACHE_DIR`, else `$XDG_CACHE_HOME/cosim`, else `~/.cache/cosim`.
+    #[serde(default)]
+    pub cache_dir: Option<PathBuf>,
+    /// When set, the whole bed (stones, walls, container) is moved vertically so that its highest point under
+    /// the FEM interface's horizontal footprint is this far (m) below the interface's lowest node.
+    #[serde(default)]
+    pub gap: Option<f64>,
+}
+
+fn default_duration() -> f64 {
+    0.5
+}
+fn default_speed() -> f64 {
+    0.01
+}
+fn default_damping() -> f64 {
+    0.4
+}
+fn yes() -> bool {
+    true
+}
+fn unit() -> f64 {
+    1.0
+}
+fn default_relax() -> f64 {
+    0.02
+}
+
+impl DepositionConfig {
+    /// Checks the values; messages name the key.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |k: &str, v: f64, what: &str| {
+            Err(DemError::Config(format!(
+                "[dem.deposition] {k} = {v} must be {what}"
+            )))
+        };
+        if !(self.duration > 0.0 && self.duration.is_finite()) {
+            return bad("duration", self.duration, "> 0");
+        }
+        if !(self.rest_speed >= 0.0) {
+            return bad("rest_speed", self.rest_speed, ">= 0");
+        }
+        if !(0.0..1.0).contains(&self.damping) {
+            return bad("damping", self.damping, "in [0, 1)");
+        }
+        if let Some(dt) = self.dt
+            && !(dt > 0.0)
+        {
+            return bad("dt", dt, "> 0");
+        }
+        if !(self.density_scale >= 1.0 && self.density_scale.is_finite()) {
+            return bad("density_scale", self.density_scale, ">= 1");
+        }
+        if !(self.relax_duration >= 0.0 && self.relax_duration.is_finite()) {
+            return bad("relax_duration", self.relax_duration, ">= 0");
+        }
+        if let Some(f) = self.friction_angle
+            && !(0.0..std::f64::consts::FRAC_PI_2).contains(&f)
+        {
+            return bad("friction_angle", f, "in [0, pi/2)");
+        }
+        if let Some(z) = self.keep_below
+            && !z.is_finite()
+        {
+            return bad("keep_below", z, "a finite height");
+        }
+        if let Some(g) = self.gap
+            && !(g >= 0.0 && g.is_finite())
+        {
+            return bad("gap", g, ">= 0");
+        }
+        Ok(())
+    }
+
+    /// The cache folder this configuration uses.
+    pub fn cache_folder(&self) -> Option<PathBuf> {
+        if let Some(d) = &self.cache_dir {
+            return Some(d.clone());
+        }
+        let env = |k: &str| {
+            std::env::var_os(k)
+                .filter(|v| !v.is_empty())
+                .map(PathBuf::from)
+        };
+        env("COSIM_CACHE_DIR")
+            .or_else(|| env("XDG_CACHE_HOME").map(|d| d.join("cosim")))
+            .or_else(|| env("HOME").map(|d| d.join(".cache").join("cosim")))
+    }
+}
+
+/// What a settling run did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settled {
+    pub steps: u64,
+    /// Simulated settling time (s).
+    pub time: f64,
+    /// Largest stone speed at the end (m/s).
+    pub max_speed: f64,
+    /// Whether the bed came from the cache.
+    pub cached: bool,
+}
+
+/// Settles `scene` under gravity with the deposition damping (and density scaling, then relaxation with the
+/// real masses) until every stone is slower than `rest_speed` (checked from a tenth of each phase's duration
+/// on) or the phase's duration is over; then resets the clock to t = 0 (the settled bed is the coupled run's
+/// initial state) and restores the scene's own damping.
+pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Settled {
+    let own_damping = scene.damping;
+    scene.damping = cfg.damping;
+    let scaled = cfg.density_scale != 1.0;
+    if scaled {
+        scale_masses(scene, cfg.density_scale);
+    }
+    let own_materials = scene.materials.clone();
+    if let Some(phi) = cfg.friction_angle {
+        let mut m = own_materials.clone();
+        m.iter_mut()
+            .for_each(|m| m.friction_angle = m.friction_angle.min(phi));
+        // Same count and order as the scene's own: cannot fail.
+        let _ = scene.set_materials(m);
+    }
+    let dt = cfg.dt.unwrap_or_else(|| scene.critical_dt());
+    let mut steps = run_phase(scene, cfg, dt, cfg.duration, "depositing the ballast bed");
+    if scaled {
+        scale_masses(scene, 1.0 / cfg.density_scale);
+    }
+    let _ = scene.set_materials(own_materials);
+    if let Some(z) = cfg.keep_below {
+        let before = scene.bodies.len();
+        scene.retain_bodies(|b| b.pos.z <= z);
+        tracing::info!(
+            removed = before - scene.bodies.len(),
+            kept = scene.bodies.len(),
+            above = z,
+            "ballast bed levelled"
+        );
+    }
+    let changed = scaled || cfg.friction_angle.is_some() || cfg.keep_below.is_some();
+    if changed && cfg.relax_duration > 0.0 {
+        let dt = scene.critical_dt();
+        steps += run_phase(
+            scene,
+            cfg,
+            dt,
+            cfg.relax_duration,
+            "relaxing the ballast bed",
+        );
+    }
+    let time = scene.time;
+    scene.time = 0.0;
+    scene.step_count = 0;
+    scene.damping = own_damping;
+    Settled {
+        steps,
+        time,
+        max_speed: max_speed(scene),
+        cached: false,
+    }
+}
+
+/// Multiplies every free stone's mass and inertia by `s`, keeping its velocities (and so scaling its angular
+/// momentum).
+fn scale_masses(scene: &mut Scene, s: f64) {
+    for b in &mut scene.bodies {
+        b.mass *= s;
+        b.inertia *= s;
+        b.angmom *= s;
+    }
+}
+
+/// Steps `scene` by `dt` for at most `duration` (s), ending early at rest; returns the steps taken.
+fn run_phase(scene: &mut Scene, cfg: &DepositionConfig, dt: f64, duration: f64, what: &str) -> u64 {
+    let steps_max = (duration / dt).ceil() as u64;
+    let report_every = (steps_max / 20).max(1);
+    let mut steps = 0;
+    while steps < steps_max {
+        scene.step(dt);
+        steps += 1;
+        // Checking the speeds costs one pass over the bodies; every 100 steps is plenty. Stones rained in
+        // touching start at rest: only a bed that has had time to settle counts.
+        if (steps % 100 == 0 && steps as f64 * dt >= 0.1 * duration)
+            && max_speed(scene) < cfg.rest_speed
+        {
+            break;
+        }
+        if steps % report_every == 0 {
+            let kinetic: f64 = scene.bodies.iter().map(|b| b.kinetic_energy()).sum();
+            tracing::info!(
+                time = steps as f64 * dt,
+                of = duration,
+                max_speed = max_speed(scene),
+                kinetic,
+                "{what}"
+            );
+        }
+    }
+    steps
+}
+
+/// The settled bed for `scene` (freshly built from `key_text`'s configuration): from the cache when a bed with
+/// the same key exists, else settled now and cached. `key_text` must determine the bed completely (the
+/// configuration's canonical text and the content of every file it reads).
+pub fn settled_bed(scene: &mut Scene, cfg: &DepositionConfig, key_text: &str) -> Result<Settled> {
+    let key = protocol::names::fnv1a(format!("bed v{BED_VERSION}\n{key_text}").as_bytes());
+    let file = cfg
+        .cache
+        .then(|| cfg.cache_folder())
+        .flatten()
+        .map(|d| d.join(format!("ballast-bed-{key:016x}.bin")));
+    if let Some(path) = &file
+        && let Ok(bytes) = std::fs::read(path)
+    {
+        let own_damping = scene.damping;
+        match scene.restore_state(&bytes) {
+            Ok(()) => {
+                scene.damping = own_damping;
+                tracing::info!(path = %path.display(), stones = scene.bodies.len(), "ballast bed from the cache");
+                return Ok(Settled {
+                    steps: 0,
+                    time: 0.0,
+                    max_speed: max_speed(scene),
+                    cached: true,
+                });
+            }
+            Err(e) => {
+                tracing::warn!(path = %path.display(), error = %e, "unreadable cached bed; depositing anew")
+            }
+        }
+    }
+    let s = settle(scene, cfg);
+    tracing::info!(
+        steps = s.steps,
+        time = s.time,
+        max_speed = s.max_speed,
+        "ballast bed deposited"
+    );
+    if let Some(path) = &file {
+        let written = path
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .and_then(|()| cosim_io::write_atomic(path, &scene.save_state()));
+        // A cache that cannot be written costs only the next run's deposition: warn, do not fail.
+        match written {
+            Ok(()) => tracing::info!(path = %path.display(), "ballast bed cached"),
+            Err(e) => {
+                tracing::warn!(path = %path.display(), error = %e, "cannot cache the ballast bed")
+            }
+        }
+    }
+    Ok(s)
+}
+
+fn max_speed(scene: &Scene) -> f64 {
+    scene
+        .bodies
+        .iter()
+        .map(|b| b.vel.norm())
+        .fold(0.0, f64::max)
+}
+
+/// Moves the bed (stones, walls, container) vertically so that its highest vertex whose horizontal position lies
+/// in the horizontal bounding box of `nodes` (m, world) is `gap` (m) below the lowest node. Returns the shift (m).
+pub fn place_under(scene: &mut Scene, nodes: &[[f64; 3]], gap: f64) -> Result<f64> {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in nodes {
+        for c in 0..3 {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    if nodes.is_empty() {
+        return Err(DemError::Config(
+            "[dem.deposition] gap: the FEM interface has no nodes to place the bed under".into(),
+        ));
+    }
+    let mut top = f64::NEG_INFINITY;
+    for b in &scene.bodies {
+        let r = b.rot();
+        for v in &scene.shapes[b.shape as usize].vertices {
+            let w = r * v + b.pos;
+            if w.x >= lo[0] && w.x <= hi[0] && w.y >= lo[1] && w.y <= hi[1] {
+                top = top.max(w.z);
+            }
+        }
+    }
+    if !top.is_finite() {
+        return Err(DemError::Config(format!(
+            "[dem.deposition] gap: no stone lies under the FEM interface (x {:.3}..{:.3} m, y {:.3}..{:.3} m)",
+            lo[0], hi[0], lo[1], hi[1]
+        )));
+    }
+    let dz = lo[2] - gap - top;
+    for b in &mut scene.bodies {
+        b.pos.z += dz;
+    }
+    for w in &mut scene.walls {
+        w.point.z += dz;
+    }
+    if let Some(c) = &mut scene.container {
+        c.lo.z += dz;
+        c.hi.z += dz;
+    }
+    scene.rebuild_pairs();
+    Ok(dz)
+}
+
+/// Canonical text of a file's content for a cache key (its path and bytes), or an error naming it.
+pub fn key_of_file(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|source| DemError::Io {
+        path: path.into(),
+        source,
+    })?;
+    Ok(format!(
+        "file {} {:016x}",
+        path.display(),
+        protocol::names::fnv1a(&bytes)
+    ))
+}

@@ -1,0 +1,162 @@
+//! The shipped `scenarios/ballast-sleeper-quick.toml` end to end with the real `dem-server` and
+//! `fem-server`: a 0.3 m section of a concrete sleeper (half model, y >= 0) laid on a deposited bed
+//! of polyhedral ballast, preloaded to 2.5 kN and loaded by two haversine pulses of +10 kN.
+
+mod common;
+
+use std::time::Duration;
+
+use common::*;
+
+const G: f64 = 9.81;
+
+/// Weight of the modelled half section (N): the box [-0.15, 0.15] x [0, 0.15] x [0, 0.2] m of
+/// concrete at 2400 kg/m^3 (the test checks that the scenario still says so).
+const WEIGHT: f64 = 0.3 * 0.15 * 0.2 * 2400.0 * G;
+
+/// Mean of `v` over the rows whose time lies in [a, b].
+fn window_mean(time: &[f64], v: &[f64], a: f64, b: f64) -> f64 {
+    let w: Vec<f64> = time
+        .iter()
+        .zip(v)
+        .filter(|(t, _)| (a..=b).contains(*t))
+        .map(|(_, x)| *x)
+        .collect();
+    assert!(!w.is_empty(), "no rows in [{a}, {b}] s");
+    w.iter().sum::<f64>() / w.len() as f64
+}
+
+/// The issue's physical facts on one run of the quick scenario:
+/// - the sleeper settles downward under load (its top is lower after the preload than when it
+///   was laid, and lower after the pulses than after the preload);
+/// - in the quasi-static phase — the final hold at the preload, 0.205-0.23 s, once the sleeper
+///   has come to rest (checked: it moves less than 0.25 mm over the window, so the mass damping
+///   C = alpha M takes less than 2 % of the load) — the ballast's reaction on the sleeper balances
+///   the applied load plus the sleeper's weight within 5 % (the issue's bound; the remainder is
+///   the section's bounce on the bed, about 40 Hz, averaged over one period). The preload hold
+///   before the pulses is not quasi-static in this thin, fresh bed: the sleeper still seats at
+///   ~0.1 m/s there, and C = alpha M takes ~10 % of the load;
+/// - no stone leaves the box at any step; no value of any monitor, the cycle report or the FEM
+///   history is NaN or infinite.
+#[test]
+fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
+    let text = shipped_scenario("ballast-sleeper-quick.toml");
+    for fact in [
+        "max = [0.15, 0.15, 0.2]",
+        "density = 2400.0 }",
+        "t_end = 0.05",
+        "count = 2, t_start = 0.1 }",
+        "duration = 0.23 ",
+    ] {
+        assert!(text.contains(fact), "the quick scenario changed: {fact}");
+    }
+    let r = start_with_files("bsq", &text, &[]).wait(Duration::from_secs(900));
+    r.assert_code(0);
+    let csv = r.read("monitors.csv");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for name in &header {
+        let col = csv_column(&csv, name);
+        assert!(
+            col.iter().all(|v| v.is_finite()),
+            "monitor {name} has a non-finite value"
+        );
+    }
+    let time = csv_column(&csv, "time");
+    let uz = csv_column(&csv, "fem.zmax_uz");
+    let fz = csv_column(&csv, "dem.fem_fz");
+    let load: Vec<f64> = csv_column(&csv, "fem.load_z").iter().map(|l| -l).collect();
+    let outside = csv_column(&csv, "dem.outside");
+    assert!(
+        outside.iter().all(|&n| n == 0.0),
+        "{} stones left the box",
+        outside.iter().fold(0.0f64, |a, &b| a.max(b))
+    );
+
+    let at = |t: f64| uz[time.iter().rposition(|&s| s <= t).unwrap()];
+    let (laid, preloaded, end) = (at(0.03), at(0.1), at(0.23));
+    assert!(
+        laid < 0.0 && preloaded < laid - 1e-4 && end < preloaded - 1e-4,
+        "settlement not downward: u_z {laid} m laid, {preloaded} m preloaded, {end} m at the end"
+    );
+
+    let (a, b) = (0.205, 0.23);
+    let moved = at(b) - at(a);
+    assert!(
+        moved.abs() < 2.5e-4,
+        "the sleeper is not at rest in the final hold: it moved {moved:e} m"
+    );
+    let reaction = window_mean(&time, &fz, a, b);
+    let expected = window_mean(&time, &load, a, b) + WEIGHT;
+    assert!(
+        ((reaction - expected) / expected).abs() < 0.05,
+        "[{a}, {b}] s: reaction {reaction:.1} N, load + weight {expected:.1} N"
+    );
+
+    let cycles = r.read("cycles.csv");
+    assert_eq!(cycles.lines().count(), 3, "cycles.csv:\n{cycles}");
+    for line in cycles.lines().skip(1) {
+        assert!(
+            line.split(',')
+                .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))
+        );
+    }
+    let history = r.read("fem/fem_history.csv");
+    for line in history.lines().skip(1) {
+        assert!(
+            line.split(',')
+                .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)),
+            "fem_history.csv: {line}"
+        );
+    }
+    assert!(r.read("summary.txt").contains("cycles_completed = 2"));
+    for png in ["settlement.png", "reaction-vs-load.png"] {
+        assert!(r.out.join(png).exists(), "{png} missing");
+    }
+    for pvd in ["dem/stones.pvd", "dem/contacts.pvd", "fem/fem.pvd"] {
+        assert!(r.read(pvd).contains("<DataSet"), "{pvd} lists no frames");
+    }
+    r.assert_clean();
+}
+
+/// Issue 7: a quick ballast–sleeper run whose DEM is killed (-9) mid-run, resumed from its latest
+/// checkpoint, gives bit for bit the monitors (orchestrator's, DEM's own) and FEM history of an
+/// uninterrupted run of the same steps, and keeps its DEM output series free of doubled rows.
+/// Exact equality is the claim: both solvers are deterministic for a given thread count and the
+/// checkpoints hold their whole state (stones with contact histories, FEM fields).
+#[test]
+fn quick_ballast_sleeper_resumes_bit_identically_after_kill_9() {
+    let text = shipped_scenario("ballast-sleeper-quick.toml")
+        .replace(
+            "duration = 0.23 ",
+            "steps = 3000\ncheckpoint_interval = 1000\n#",
+        )
+        .replace("output_interval = 5000 ", "output_interval = 500 ");
+    let files = ["monitors.csv", "dem/monitors.csv", "fem/fem_history.csv"];
+    let reference: Vec<String> = {
+        let r = start_with_files("bsq-ref", &text, &[]).wait(Duration::from_secs(900));
+        r.assert_code(0);
+        files.iter().map(|f| r.read(f)).collect()
+    };
+    let running = start_with_files("bsq-kill", &text, &[]);
+    running.wait_for_lines("monitors.csv", 2300, Duration::from_secs(900));
+    let pid = running.participant_pid("dem");
+    // SAFETY: plain syscall on a participant the test's orchestrator started.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    let r = running.wait(Duration::from_secs(60));
+    r.assert_code(4);
+    r.assert_clean();
+    r.resume();
+    for (f, want) in files.iter().zip(&reference) {
+        assert!(
+            r.read(f) == *want,
+            "{f}: the resumed run differs from the uninterrupted one"
+        );
+    }
+    let pvd = r.read("dem/stones.pvd");
+    assert_eq!(
+        pvd.matches("<DataSet").count(),
+        7,
+        "stones.pvd should list the frames of steps 0, 500, ..., 3000 once each:\n{pvd}"
+    );
+    r.assert_clean();
+}
