@@ -1,5 +1,6 @@
-//! Coupling overhead on the quick ballast–sleeper problem (`scenarios/ballast-sleeper-quick.toml`):
-//! the wall time of one coupled step — two participant processes (`dem-server`, `fem-server`)
+//! Coupling overhead on the ballast–sleeper problems (`scenarios/ballast-sleeper-quick.toml`, ~230
+//! stones, and the main job `scenarios/ballast-sleeper.toml`, ~1060 stones): the wall time of one
+//! coupled step — two participant processes (`dem-server`, `fem-server`)
 //! driven through shared memory by this process playing the orchestrator — against the DEM step
 //! and the FEM step of the same problem computed in-process by the `dem` and `fem` libraries.
 //!
@@ -9,9 +10,9 @@
 //! - `coupled/serial`: DEM step, then FEM step; the target is <= 1.05 x (dem + fem).
 //! - `coupled/parallel`: both at once; compare with max(dem, fem).
 //!
-//! All start from the settled bed with the sleeper section 0.5 mm above it (the first 30 ms of
-//! the scenario are its laying), so the measured steps have the bed's ~770 contacts and hardly
-//! any sleeper contact, in every variant alike. Threads: rayon's default (both cores) in every
+//! All start from the settled bed with the sleeper 0.5 mm above it (the first 30 ms of the
+//! scenarios are its laying), so the measured steps have the bed's contacts and hardly any
+//! sleeper contact, in every variant alike. Threads: rayon's default (both cores) in every
 //! variant, as in a real run. The bed comes from the test cache (deposited on first use).
 
 use std::path::{Path, PathBuf};
@@ -41,12 +42,23 @@ fn coupled_dt(dem: &dem::Scene, fem: &fem::Model) -> f64 {
 }
 
 fn overhead(c: &mut Criterion) {
-    let scenario = repo("scenarios/ballast-sleeper-quick.toml");
     // SAFETY: set before any thread of this process reads the environment.
     unsafe { std::env::set_var("COSIM_CACHE_DIR", cache_dir()) };
+    for (group, file) in [
+        (
+            "quick_ballast_sleeper",
+            "scenarios/ballast-sleeper-quick.toml",
+        ),
+        ("main_ballast_sleeper", "scenarios/ballast-sleeper.toml"),
+    ] {
+        problem(c, group, &repo(file));
+    }
+}
 
+/// The four measurements on one scenario.
+fn problem(c: &mut Criterion, group: &str, scenario: &Path) {
     // In-process solvers on the same problem, placed as the DEM participant places them.
-    let fem_sc = fem::Scenario::load(&scenario).expect("fem scenario");
+    let fem_sc = fem::Scenario::load(scenario).expect("fem scenario");
     let mut model =
         fem::Model::from_config(fem_sc.fem().expect("[fem]"), &fem_sc.base_dir).expect("model");
     let nodes: Vec<[f64; 3]> = {
@@ -55,7 +67,7 @@ fn overhead(c: &mut Criterion) {
         model.interface_kinematics(&mut p, &mut v);
         p
     };
-    let dem_file = dem::config::read_scenario(&scenario).expect("dem scenario");
+    let dem_file = dem::config::read_scenario(scenario).expect("dem scenario");
     let dem_cfg = dem_file.dem.expect("[dem]");
     let (mut scene, _) = dem_cfg
         .build_settled(scenario.parent().unwrap())
@@ -67,7 +79,7 @@ fn overhead(c: &mut Criterion) {
         .expect("fem surface");
     let dt = coupled_dt(&scene, &model);
 
-    let mut g = c.benchmark_group("coupling_overhead_quick_ballast_sleeper");
+    let mut g = c.benchmark_group(format!("coupling_overhead_{group}"));
     g.sample_size(20);
     g.bench_function("standalone/dem", |b| {
         b.iter_custom(|iters| {
@@ -91,11 +103,11 @@ fn overhead(c: &mut Criterion) {
     });
     drop((scene, model));
 
-    let text = std::fs::read_to_string(&scenario).expect("scenario");
+    let text = std::fs::read_to_string(scenario).expect("scenario");
     let cache = cache_dir();
     for (name, scheme) in [("serial", Scheme::Serial), ("parallel", Scheme::Parallel)] {
         let mut s = Session::start_with(
-            &format!("overhead-{name}"),
+            &format!("overhead-{group}-{name}"),
             &text,
             [&bin("dem-server"), &bin("fem-server")],
             &[],

@@ -208,14 +208,15 @@ fn non_convex_stone_names_the_vertex() {
 }
 
 /// Absurd values of the ballast–sleeper scenario's own tables are refused naming the key: a
-/// negative deposition time, a density scale below 1, a cycle period of zero.
+/// negative deposition time, a density scale below 1, a cycle period of zero, an element size
+/// that would make a mesh of 1e16 tetrahedra.
 #[test]
 fn absurd_ballast_sleeper_values_name_the_key() {
     let quick = shipped_scenario("ballast-sleeper-quick.toml");
     for (from, to, key) in [
         (
-            "duration = 0.3 ",
-            "duration = -0.3 ",
+            "duration = 0.4 ",
+            "duration = -0.4 ",
             "[dem.deposition] duration",
         ),
         (
@@ -228,6 +229,8 @@ fn absurd_ballast_sleeper_values_name_the_key() {
             "period = 0.0\ncount = 2",
             "cycles.period",
         ),
+        // 1e-6 m elements would be ~1e16 tets: refused before any allocation.
+        ("size = 0.05 }", "size = 1e-6 }", "fem.mesh"),
     ] {
         assert!(quick.contains(from), "quick scenario lacks {from:?}");
         let (code, _, stderr) = check_with_files(&quick.replace(from, to), &[]);

@@ -510,7 +510,8 @@ fn damped_bar_reaches_the_static_end_displacement() {
 }
 
 /// `orchestrator check` runs the participant's own validation: a valid `[fem]` table passes; an
-/// unknown key and a key of our FEM that OOFEM cannot honour are refused with messages that name
+/// unknown key, keys of our FEM that OOFEM cannot honour (the nonlinear mode, a non-zero
+/// prescribed displacement) and an invalid time function are refused with messages that name
 /// the file, the line and the key. No tolerance: exit codes and messages.
 #[test]
 fn bad_fem_keys_are_refused_by_check() {
@@ -536,15 +537,41 @@ fn bad_fem_keys_are_refused_by_check() {
         "stderr:\n{stderr}"
     );
 
+    let text = scenario("steps = 1", [0.0; 3], &format!("{good}\nnonlinear = true"));
+    let (code, _, stderr) = check_with_files(&text, &files);
+    assert_eq!(code, Some(2), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains("scenario.toml:12: fem.nonlinear: the geometrically nonlinear mode (nonlinear = true) is not supported"),
+        "stderr:\n{stderr}"
+    );
+
     let text = scenario(
         "steps = 1",
         [0.0; 3],
-        &format!("{good}\nsurface_loads = [{{ surface = \"xmax\", pressure = 1e3 }}]"),
+        &format!("{good}\nfixed = [{{ set = \"zmin\", value = [0.0, 0.0, 1e-3] }}]"),
     );
     let (code, _, stderr) = check_with_files(&text, &files);
     assert_eq!(code, Some(2), "stderr:\n{stderr}");
     assert!(
-        stderr.contains("fem.surface_loads: surface loads (tractions, pressures) is not supported"),
+        stderr.contains("scenario.toml:12: fem.fixed[0].value: a non-zero prescribed displacement is not supported"),
+        "stderr:\n{stderr}"
+    );
+
+    // A time function is validated with the Rust FEM's message, naming the key.
+    let text = scenario(
+        "steps = 1",
+        [0.0; 3],
+        &format!(
+            "{good}\nsurface_loads = [{{ surface = \"xmax\", pressure = 1e3, \
+             function = {{ type = \"haversine\", duration = 0.02, period = 0.01 }} }}]"
+        ),
+    );
+    let (code, _, stderr) = check_with_files(&text, &files);
+    assert_eq!(code, Some(2), "stderr:\n{stderr}");
+    assert!(
+        stderr.contains(
+            "scenario.toml:12: fem.surface_loads[0].function: haversine period 0.01 s is shorter than its duration 0.02 s"
+        ),
         "stderr:\n{stderr}"
     );
 

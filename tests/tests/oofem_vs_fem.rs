@@ -1,5 +1,6 @@
-//! OOFEM (plugins/oofem) against our FEM (fem-server) in the same seat, on the same Gmsh mesh
-//! (`scenarios/drop-on-block-block.msh`) with the same dt. Both are lumped-mass central-difference
+//! OOFEM (plugins/oofem) against our FEM (fem-server) in the same seat, on the same mesh (the Gmsh
+//! file `scenarios/drop-on-block-block.msh`, or a box of our generator that the OOFEM participant
+//! obtains through `fem-server mesh`) with the same dt. Both are lumped-mass central-difference
 //! linear-tet codes with C = alpha M; they differ only in how they start from rest with a
 //! non-zero load (OOFEM: u_1 = dt^2 F/m, ours: the half step u_1 = dt^2 F/2m). With loads that
 //! are zero at the first step the two schemes are the same recurrence, so their results may
@@ -142,4 +143,86 @@ interface = {{ surfaces = ["zmax"] }}
         d <= 1e-6 * m,
         "displacements differ by {d} m, largest displacement {m} m"
     );
+}
+
+/// A box of our generator (the OOFEM participant takes it from `fem-server mesh`), clamped at its
+/// base, under the loads of `[fem]` alone (the test DEM pushes with zero force and records the
+/// kinematics): a traction on `zmax` ramped in, a haversine pulse train of pressure on `xmax`, a
+/// table-driven traction on the surface of a box set `tip` and a sine nodal load shared by the
+/// set's nodes. Every time function is zero at t = 0, so the two schemes are the same recurrence
+/// (see the top of this file); the loads are evaluated at t_n for the step t_n -> t_{n+1} in both.
+/// Nodal displacements of all boundary nodes over 500 steps agree to 1e-6 of the largest (the
+/// issue's bound, as for the ramped nodal load above); measured 4e-11, one ulp of the ~0.3 m
+/// coordinates the displacements are taken from.
+/// The applied-load monitors `load_x/y/z` (the same lumping and time functions, at t_{n+1}) and
+/// `fext_z` agree to 1e-9 of their largest value (measured 1e-13 at most): the two runs' times
+/// differ by round-off ((n+1) dt in the orchestrator against our FEM's sum of dt, ~1e-13 of t),
+/// which the steepest function (the haversine, ~1e4 1/s) turns into ~1e-12; evaluating a load
+/// one step early or late would be off by dt df/dt ~ 1e-2.
+#[test]
+fn box_surface_loads_displacements_agree_with_oofem() {
+    let tp = test_participant();
+    let text = format!(
+        r#"[simulation]
+steps = 500
+dt = 2e-6
+
+[dem]
+command = ["{tp}"]
+constant_force = [0.0, 0.0, 0.0]
+
+[fem]
+command = ["OOFEM"]
+mesh = {{ kind = "box", min = [0.0, 0.0, 0.0], max = [0.3, 0.2, 0.2], size = 0.05 }}
+material = {{ young = 30e9, poisson = 0.2, density = 2400.0 }}
+damping = 100.0
+fixed = [{{ set = "zmin" }}]
+sets = [{{ name = "tip", min = [0.25, 0.0, 0.15], max = [0.3, 0.2, 0.2] }}]
+nodal_loads = [{{ set = "tip", force = [0.0, 200.0, 0.0], total = true, function = {{ type = "sine", frequency = 500.0 }} }}]
+surface_loads = [
+  {{ surface = "zmax", traction = [2e4, 0.0, -1e5], function = {{ type = "ramp", t_end = 4e-4 }} }},
+  {{ surface = "xmax", pressure = 5e4, function = {{ type = "haversine", duration = 4e-4, period = 6e-4 }} }},
+  {{ surface = "tip", traction = [0.0, 0.0, 1e4], function = {{ type = "table", times = [0.0, 1e-3], values = [0.0, 1.0] }} }},
+]
+output = {{ displacement = ["zmax"] }}
+"#
+    );
+    let (o, r) = both("box-sl", &text, &[]);
+    let displacements = |run: &Run| -> Vec<f64> {
+        let text = run.read("dem/kinematics.csv");
+        let rows: Vec<Vec<f64>> = text
+            .lines()
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        let x0 = rows[0].clone();
+        rows.iter()
+            .flat_map(|row| {
+                let x0 = x0.clone();
+                (2..row.len())
+                    .filter(move |c| (c - 2) % 6 < 3)
+                    .map(move |c| row[c] - x0[c])
+            })
+            .collect()
+    };
+    let (d, m) = max_diff(&displacements(&o), &displacements(&r));
+    eprintln!(
+        "displacements: max difference {d:e} m, largest {m:e} m, relative {:e}",
+        d / m
+    );
+    assert!(m > 1e-9, "the loads did not move the block ({m} m)");
+    assert!(
+        d <= 1e-6 * m,
+        "displacements differ by {d} m, largest displacement {m} m"
+    );
+    let (mo, mr) = (o.read("monitors.csv"), r.read("monitors.csv"));
+    for col in ["fem.load_x", "fem.load_y", "fem.load_z", "fem.fext_z"] {
+        let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
+        eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);
+        assert!(
+            m > 0.0 && d <= 1e-9 * m,
+            "{col}: max difference {d} against max {m}"
+        );
+    }
+    assert!(o.read("fem/mesh.msh").starts_with("$MeshFormat\n2.2 0 8\n"));
+    o.assert_clean();
 }

@@ -10,6 +10,22 @@ fn node_index(n: [usize; 3], i: usize, j: usize, k: usize) -> u32 {
     (i + (n[0] + 1) * (j + (n[1] + 1) * k)) as u32
 }
 
+/// Most hexahedra a generated mesh may have (6 tets each): 2e7 cells are 1.2e8 tets, beyond what
+/// an explicit run on one machine can step; more is a typo in `size` or `divisions`, refused
+/// before anything is allocated.
+pub const MAX_CELLS: f64 = 2e7;
+
+/// Refuses a grid of `n` cells per axis with more than [`MAX_CELLS`] cells.
+pub fn check_cells(n: [usize; 3]) -> Result<()> {
+    let cells = n.iter().map(|&k| k as f64).product::<f64>();
+    if cells > MAX_CELLS {
+        return Err(FemError::Config(format!(
+            "fem.mesh: {n:?} divisions make {cells:.3e} hexahedra (x 6 tets), more than the {MAX_CELLS:e} a generated mesh may have; check size or divisions"
+        )));
+    }
+    Ok(())
+}
+
 /// Divisions per axis so that no element edge along an axis exceeds `size` (m).
 pub fn divisions_for_size(min: [f64; 3], max: [f64; 3], size: f64) -> Result<[usize; 3]> {
     if !(size > 0.0) || !size.is_finite() {
@@ -26,8 +42,15 @@ pub fn divisions_for_size(min: [f64; 3], max: [f64; 3], size: f64) -> Result<[us
                 min[a], max[a]
             )));
         }
-        n[a] = ((l / size) - 1e-9).ceil().max(1.0) as usize;
+        let k = ((l / size) - 1e-9).ceil().max(1.0);
+        if k > MAX_CELLS {
+            return Err(FemError::Config(format!(
+                "fem.mesh: element size {size} m makes {k:.3e} divisions along axis {a}; check size"
+            )));
+        }
+        n[a] = k as usize;
     }
+    check_cells(n)?;
     Ok(n)
 }
 
@@ -41,6 +64,7 @@ pub fn box_mesh(min: [f64; 3], max: [f64; 3], n: [usize; 3]) -> Result<Mesh> {
             "box divisions must be >= 1, got {n:?}"
         )));
     }
+    check_cells(n)?;
     let axes = [0, 1, 2].map(|a| {
         (0..=n[a])
             .map(|i| {
@@ -66,6 +90,7 @@ pub fn grid_mesh(axes: [&[f64]; 3]) -> Result<Mesh> {
         }
     }
     let n = axes.map(|c| c.len() - 1);
+    check_cells(n)?;
     let total = (n[0] + 1) * (n[1] + 1) * (n[2] + 1);
     if total > u32::MAX as usize / 2 {
         return Err(FemError::Config(format!(

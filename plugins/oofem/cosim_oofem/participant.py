@@ -11,6 +11,7 @@ import importlib.metadata
 import math
 import os
 import sys
+import tempfile
 import traceback
 
 import numpy as np
@@ -101,7 +102,7 @@ class FemParticipant:
         self.scheme = c.scheme
         self.first_step = self.next_step = c.step
         try:
-            self.model = Model(self.cfg)
+            self.model = Model(self.cfg, self.out)
         except config_mod.ConfigError as e:
             raise FailureReport(FailCode.CONFIG, str(e)) from e
         try:
@@ -166,7 +167,7 @@ class FemParticipant:
         else:
             forces = None  # parallel, first step of a fresh run: zero coupling load
         try:
-            self.solver.advance(forces, n)
+            self.solver.advance(forces, n, c.time)
         except SolverError as e:
             raise FailureReport(FailCode.SOLVER, str(e)) from e
         u, v = self.solver.interface_state()
@@ -177,7 +178,7 @@ class FemParticipant:
                                 f"(mesh node {int(self.model.interface.mesh_nodes[bad[0]])}): the step diverged")
         t1 = c.time + c.dt
         self.ports.publish_kinematics(n + 1, t1, self.model.interface.coords + u, v)
-        values = self.monitors.values(self.solver)
+        values = self.monitors.values(self.solver, t1)
         try:
             self.monitors.record(n, t1, values)
         except OSError as e:
@@ -231,7 +232,8 @@ def main(argv):
     try:
         cfg = config_mod.load(args.config)
         if args.check:
-            Model(cfg)  # reads the mesh and resolves every set name
+            with tempfile.TemporaryDirectory(prefix="cosim-oofem-check-") as tmp:
+                Model(cfg, tmp)  # reads (or generates) the mesh and resolves every set name
             return 0
     except config_mod.ConfigError as e:
         print(f"oofem-participant: {e}", file=sys.stderr)

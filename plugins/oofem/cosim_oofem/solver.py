@@ -68,7 +68,7 @@ class OofemSolver:
         self.oofem = oofem = _load_oofem()
         loaded = model.loaded_nodes
         self.forces_flat = np.zeros(3 * len(loaded))
-        self.const_flat = model.const_force[loaded].ravel().copy()
+        self.coupling = None  # the coupling forces of the last step, (n_iface, 3) (N), or None
         path = os.path.join(out_dir, "oofem.in")
         n_bc = write_input(path, model, dt, reduct=reduct)
         cwd = os.getcwd()
@@ -93,7 +93,7 @@ class OofemSolver:
             self.pb.postInitialize()
             self.pb.initMetaStepAttributes(self.pb.giveMetaStep(1))
             # OOFEM's step 0 only sets up (mass matrix, dt estimate): no dynamics.
-            self.forces_flat[:] = self.const_flat
+            self.forces_flat[:] = model.prescribed_forces(0.0).ravel()
             self._advance()
             self.oofem_dt = self.ts.giveTimeIncrement()
         except RuntimeError as e:
@@ -114,11 +114,14 @@ class OofemSolver:
         pb.solveYourselfAt(self.ts)
         pb.updateYourself(self.ts)
 
-    def advance(self, coupling, step):
-        """One step from t_n to t_n + dt under the constant loads plus ``coupling`` (n_iface, 3) (N)."""
+    def advance(self, coupling, step, t):
+        """One step from t_n = ``t`` (s) to t_n + dt under the prescribed forces at t_n (gravity,
+        nodal and surface loads with their time functions, as the Rust FEM's central-difference
+        step takes f_ext(t_n)) plus ``coupling`` (n_iface, 3) (N, or None: zero)."""
         self.step = step
-        self.forces_flat[:] = self.const_flat
+        self.forces_flat[:] = self.model.prescribed_forces(t).ravel()
         f = self.forces_flat.reshape(-1, 3)
+        self.coupling = coupling
         if coupling is not None:
             f[self.model.iface_in_loaded] += coupling
         self.fail_now = self.model.cfg.inject_failure_at == step
