@@ -9,7 +9,7 @@ use cosim_io::vtu::{CellType, UnstructuredGrid};
 
 use crate::error::{DemError, Result};
 use crate::interaction::Other;
-use crate::scene::Scene;
+use crate::scene::{Monitors, Scene};
 
 fn err(e: impl std::fmt::Display) -> DemError {
     DemError::Output(e.to_string())
@@ -159,7 +159,12 @@ impl OutputWriter {
 
     /// Appends one row to the monitors CSV.
     pub fn monitor_row(&mut self, scene: &Scene) -> Result<()> {
-        let m = scene.monitors();
+        self.monitor_row_of(scene, &scene.monitors())
+    }
+
+    /// Appends one row to the monitors CSV from monitors `m` already computed for `scene` (they walk
+    /// every pair and body: a coupled step computes them once).
+    pub fn monitor_row_of(&mut self, scene: &Scene, m: &Monitors) -> Result<()> {
         self.csv
             .row(&[
                 m.step as f64,

@@ -186,7 +186,7 @@ impl DemSolver for DemParticipant {
         let r = if s.output {
             writer.write(scene)
         } else {
-            writer.monitor_row(scene)
+            writer.monitor_row_of(scene, &m)
         };
         r.map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
     }
