@@ -9,8 +9,9 @@ use serde::Deserialize;
 use crate::error::{DemError, Result};
 use crate::scene::Scene;
 
-/// Format of a cached bed file; part of the cache key, bump it when the scene's serialisation or the settling
-/// changes.
+/// Format of a cached bed file; part of the cache key. The key holds the configuration, not the code: bump this
+/// whenever the scene's serialisation, the stone generator, the packing or the settling changes what a given
+/// configuration deposits, or stale beds would be reused.
 const BED_VERSION: u32 = 1;
 
 /// `[dem.deposition]`: settle the stones before the run (and cache the result).
