@@ -220,13 +220,7 @@ impl DemSolver for DemParticipant {
             .scene
             .as_ref()
             .ok_or_else(|| SolverError::new(FailCode::Protocol, "Checkpoint before Setup"))?;
-        let path = dir.join(CHECKPOINT_FILE);
-        cosim_io::write_atomic(&path, &scene.save_state()).map_err(|e| {
-            SolverError::new(
-                FailCode::Io,
-                format!("cannot write {}: {e}", path.display()),
-            )
-        })
+        protocol::driver::write_checkpoint(dir, CHECKPOINT_FILE, &scene.save_state())
     }
 
     fn finish(&mut self) -> Result<(), SolverError> {

@@ -194,13 +194,7 @@ impl FemSolver for FemParticipant {
                 ),
             ));
         }
-        let path = dir.join(CHECKPOINT_FILE);
-        cosim_io::write_atomic(&path, &model.save_state()).map_err(|e| {
-            SolverError::new(
-                FailCode::Io,
-                format!("cannot write {}: {e}", path.display()),
-            )
-        })
+        protocol::driver::write_checkpoint(dir, CHECKPOINT_FILE, &model.save_state())
     }
 
     fn finish(&mut self) -> Result<(), SolverError> {

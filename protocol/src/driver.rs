@@ -55,6 +55,22 @@ impl SolverError {
     }
 }
 
+/// Writes a participant's part `dir/name` of a coupled checkpoint atomically (a crash while writing
+/// leaves any earlier file whole); a failure is an I/O failure that names the path.
+pub fn write_checkpoint(
+    dir: &std::path::Path,
+    name: &str,
+    bytes: &[u8],
+) -> Result<(), SolverError> {
+    let path = dir.join(name);
+    cosim_io::write_atomic(&path, bytes).map_err(|e| {
+        SolverError::new(
+            FailCode::Io,
+            format!("cannot write {}: {e}", path.display()),
+        )
+    })
+}
+
 impl From<Error> for SolverError {
     fn from(e: Error) -> SolverError {
         SolverError::new(e.fail_code(), e.to_string())

@@ -53,14 +53,7 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
     let r = start_with_files("bsq", &text, &[]).wait(Duration::from_secs(900));
     r.assert_code(0);
     let csv = r.read("monitors.csv");
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    for name in &header {
-        let col = csv_column(&csv, name);
-        assert!(
-            col.iter().all(|v| v.is_finite()),
-            "monitor {name} has a non-finite value"
-        );
-    }
+    assert_monitors_finite(&csv);
     let time = csv_column(&csv, "time");
     let uz = csv_column(&csv, "fem.zmax_uz");
     let fz = csv_column(&csv, "dem.fem_fz");

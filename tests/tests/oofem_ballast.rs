@@ -116,14 +116,7 @@ fn quick_ballast_sleeper_runs_with_oofem() {
     r.assert_code(0);
     eprintln!("quick ballast-sleeper with OOFEM: {:?}", r.elapsed);
     let csv = r.read("monitors.csv");
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    for name in &header {
-        let col = csv_column(&csv, name);
-        assert!(
-            col.iter().all(|v| v.is_finite()),
-            "monitor {name} has a non-finite value"
-        );
-    }
+    assert_monitors_finite(&csv);
     let outside = csv_column(&csv, "dem.outside");
     assert!(
         outside.iter().all(|&n| n == 0.0),

@@ -309,6 +309,18 @@ pub fn shipped_scenario(name: &str) -> String {
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
+/// Asserts that every value of every column of a monitors CSV text is finite.
+pub fn assert_monitors_finite(csv: &str) {
+    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
+    for name in &header {
+        let col = csv_column(csv, name);
+        assert!(
+            col.iter().all(|v| v.is_finite()),
+            "monitor {name} has a non-finite value"
+        );
+    }
+}
+
 /// Column `name` of a CSV text, as numbers.
 pub fn csv_column(csv: &str, name: &str) -> Vec<f64> {
     let mut lines = csv.lines();
