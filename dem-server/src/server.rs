@@ -101,12 +101,7 @@ impl DemSolver for DemParticipant {
         match &info.restore_from {
             Some(dir) => {
                 let path = dir.join(CHECKPOINT_FILE);
-                let bytes = std::fs::read(&path).map_err(|e| {
-                    SolverError::new(
-                        FailCode::Setup,
-                        format!("cannot read {}: {e}", path.display()),
-                    )
-                })?;
+                let bytes = protocol::driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
                 scene.restore_state(&bytes).map_err(|e| {
                     SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
                 })?;

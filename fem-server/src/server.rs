@@ -72,12 +72,7 @@ impl FemSolver for FemParticipant {
         let mut model = Model::from_config(&cfg, &scenario.base_dir).map_err(setup_error)?;
         if let Some(dir) = &info.restore_from {
             let path = dir.join(CHECKPOINT_FILE);
-            let bytes = std::fs::read(&path).map_err(|e| {
-                SolverError::new(
-                    FailCode::Setup,
-                    format!("cannot read {}: {e}", path.display()),
-                )
-            })?;
+            let bytes = protocol::driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
             model.restore_state(&bytes).map_err(|e| {
                 SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
             })?;

@@ -71,6 +71,18 @@ pub fn write_checkpoint(
     })
 }
 
+/// Reads a participant's part `dir/name` of a coupled checkpoint (to restore from); a missing or
+/// unreadable file is a setup failure that names the path.
+pub fn read_checkpoint(dir: &std::path::Path, name: &str) -> Result<Vec<u8>, SolverError> {
+    let path = dir.join(name);
+    std::fs::read(&path).map_err(|e| {
+        SolverError::new(
+            FailCode::Setup,
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })
+}
+
 impl From<Error> for SolverError {
     fn from(e: Error) -> SolverError {
         SolverError::new(e.fail_code(), e.to_string())
