@@ -110,12 +110,20 @@ fn simulate(config: &Path, out: &Path, restart: Option<&Path>, quiet: bool) -> R
     let run: RunConfig = file
         .run
         .with_context(|| format!("{}: no [run] table (duration or steps)", ctx()))?;
-    if let Some(n) = dem_cfg.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .context("cannot set up the thread pool")?;
-    }
+    protocol::threads::worker_pool(dem_cfg.threads, None)
+        .map_err(anyhow::Error::msg)?
+        .install(|| simulate_on_pool(config, out, restart, quiet, dem_cfg, run))
+}
+
+fn simulate_on_pool(
+    config: &Path,
+    out: &Path,
+    restart: Option<&Path>,
+    quiet: bool,
+    dem_cfg: dem::config::DemConfig,
+    run: RunConfig,
+) -> Result<()> {
+    let ctx = || format!("{}", config.display());
     let base = config.parent().unwrap_or(Path::new("."));
     let mut scene = match restart {
         Some(_) => dem_cfg.build(base),
@@ -245,9 +253,17 @@ fn participant(args: &protocol::cli::ParticipantArgs) -> Result<()> {
         Mode::Run { run, config, out } => {
             let announce =
                 protocol::participant::Announce::new("dem-server", env!("CARGO_PKG_VERSION"));
+            // An unreadable file is reported at Setup, through the protocol; here it means defaults.
+            let threads = read_scenario(&config)
+                .ok()
+                .and_then(|f| f.dem)
+                .and_then(|d| d.threads);
             let mut solver = dem::server::DemParticipant::new(&config, &out);
-            protocol::driver::run_dem(&run, &announce, &mut solver)
-                .map_err(|e| anyhow::anyhow!("{e}"))
+            protocol::threads::run_participant(threads, || {
+                protocol::driver::run_dem(&run, &announce, &mut solver)
+            })
+            .map_err(anyhow::Error::msg)?
+            .map_err(|e| anyhow::anyhow!("{e}"))
         }
     }
 }

@@ -81,12 +81,6 @@ impl DemSolver for DemParticipant {
                 format!("{}: missing [dem] table", self.config.display()),
             )
         })?;
-        if let Some(n) = cfg.threads {
-            // Only the first pool request of a process can take effect; a participant makes one.
-            let _ = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build_global();
-        }
         let base = self.config.parent().unwrap_or(Path::new("."));
         // A resumed run restores the whole scene from its checkpoint: no deposition then.
         let in_file = |e: DemError| {

@@ -1,11 +1,12 @@
 //! Internal-force assembly over all elements, serial or with rayon threads, without data races
 //! and deterministic for a fixed thread count.
 //!
-//! Parallel scheme: the element list is cut into one contiguous chunk per thread. Each chunk
+//! Parallel scheme: the element list is cut into one contiguous chunk per thread (at most one per
+//! [`MIN_ELEMENTS_PER_THREAD`] elements). Each chunk
 //! scatters into its own buffer that covers only the node range `[lo, hi]` its elements touch
 //! (narrow when nodes and elements are numbered coherently, as the box and sleeper meshers do and
 //! as `Model` ensures by sorting elements). The buffers are then summed per node in chunk order,
-//! so the floating-point summation order depends only on the thread count.
+//! so the floating-point summation order depends only on the number of chunks.
 
 use std::ops::Range;
 
@@ -38,15 +39,23 @@ pub struct Assembler {
 
 const NODE_BLOCK: usize = 4096;
 
+/// Fewest elements worth a thread of their own. Below ~10 000 tetrahedra a second thread costs
+/// more (waking it, summing the chunk buffers) than it saves: measured on the 2-core machine,
+/// `fem-server solve` of 4 860 tets takes 78 µs per step on one thread and 105 µs on two; of
+/// 7 200 tets the same on both; of 54 000 tets 1.4× less wall on two.
+pub const MIN_ELEMENTS_PER_THREAD: usize = 8192;
+
 impl Assembler {
-    /// Workspace for `threads` threads (1 = serial scatter, no buffers).
+    /// Workspace for `threads` threads, of which it uses at most one per
+    /// [`MIN_ELEMENTS_PER_THREAD`] elements (one = serial scatter, no buffers).
     pub fn new(el: &Elements, threads: usize) -> Self {
         let threads = threads.max(1);
+        let parts = threads.min(el.len() / MIN_ELEMENTS_PER_THREAD);
         let mut chunks = Vec::new();
-        if threads > 1 {
+        if parts > 1 {
             let n = el.len();
-            for k in 0..threads {
-                let elems = (k * n / threads)..((k + 1) * n / threads);
+            for k in 0..parts {
+                let elems = (k * n / parts)..((k + 1) * n / parts);
                 let (mut lo, mut hi) = (usize::MAX, 0usize);
                 for t in &el.conn[elems.clone()] {
                     for &i in t {
@@ -68,7 +77,7 @@ impl Assembler {
         Assembler { threads, chunks }
     }
 
-    /// Thread count this workspace was built for.
+    /// Thread count this workspace was built for (it may use fewer).
     pub fn threads(&self) -> usize {
         self.threads
     }
@@ -82,7 +91,7 @@ impl Assembler {
         kin: Kinematics,
         out: &mut [[f64; 3]],
     ) {
-        if self.threads <= 1 {
+        if self.chunks.is_empty() {
             out.fill([0.0; 3]);
             scatter(el, 0..el.len(), u, m, kin, out, 0);
             return;

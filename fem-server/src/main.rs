@@ -67,7 +67,7 @@ fn real_main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -155,8 +155,11 @@ fn participant(args: &protocol::cli::ParticipantArgs) -> anyhow::Result<()> {
             let announce =
                 protocol::participant::Announce::new("fem-server", env!("CARGO_PKG_VERSION"));
             let mut solver = fem::server::FemParticipant::new(&config, &out);
-            protocol::driver::run_fem(&run, &announce, &mut solver)
-                .map_err(|e| anyhow::anyhow!("{e}"))
+            protocol::threads::run_participant(None, || {
+                protocol::driver::run_fem(&run, &announce, &mut solver)
+            })
+            .map_err(anyhow::Error::msg)?
+            .map_err(|e| anyhow::anyhow!("{e}"))
         }
     }
 }

@@ -566,7 +566,9 @@ impl Model {
         let h = 0.5 * (self.dt_prev + dt);
         let a = 0.5 * self.damping * h;
         let (c1, c2) = ((1.0 - a) / (1.0 + a), h / (1.0 + a));
-        const B: usize = 2048;
+        // Nodes per parallel chunk: the update costs a few ns per node, so a smaller chunk is not
+        // worth waking another thread for.
+        const B: usize = 16384;
         self.u
             .par_chunks_mut(B)
             .zip(self.v.par_chunks_mut(B))

@@ -71,7 +71,7 @@ pub fn run(
     let run = scenario.file.run.clone().ok_or_else(|| {
         FemError::Config(format!("{}: missing [run] table", scenario.path.display()))
     })?;
-    let mut body = || -> Result<RunSummary> {
+    let body = || -> Result<RunSummary> {
         let fem = scenario.fem()?;
         let mut model = Model::from_config(fem, &scenario.base_dir)?;
         let (dt, total) = plan(&run, model.critical_dt(), |dt| model.check_dt(dt))?;
@@ -127,12 +127,8 @@ pub fn run(
             checkpoint,
         })
     };
-    match run.threads {
-        Some(t) => rayon::ThreadPoolBuilder::new()
-            .num_threads(t.max(1))
-            .build()
-            .map_err(|e| FemError::Config(format!("run.threads: cannot start {t} threads: {e}")))?
-            .install(body),
-        None => body(),
-    }
+    // Threads at least 1: `threads = 0` in the file means one, not rayon's default.
+    protocol::threads::worker_pool(run.threads.map(|t| t.max(1)), None)
+        .map_err(|e| FemError::Config(format!("run.threads: {e}")))?
+        .install(body)
 }

@@ -9,7 +9,8 @@ const SLEEPER: &str = r#"
 [fem]
 command = ["fem-server"]
 solver = "fem"
-mesh = { kind = "sleeper", size = 0.06 }
+# 19 584 tets: above 2 x MIN_ELEMENTS_PER_THREAD, so that two threads take the parallel assembly
+mesh = { kind = "sleeper", size = 0.04 }
 material = { young = 37.0e9, poisson = 0.2, density = 2450.0 }
 damping = 50.0
 gravity = [0.0, 0.0, -9.81]
@@ -83,7 +84,7 @@ fn checkpoint_restart_is_bit_identical() {
             assert!(a.displacements().iter().flatten().any(|&x| x != 0.0));
         });
     }
-    let mut other = common::model(&SLEEPER.replace("size = 0.06", "size = 0.08"));
+    let mut other = common::model(&SLEEPER.replace("size = 0.04", "size = 0.08"));
     let bytes = common::model(SLEEPER).save_state();
     let err = other
         .restore_state(&bytes)
@@ -108,6 +109,7 @@ fn threads_are_deterministic() {
     let go = |threads| {
         with_threads(threads, || {
             let mut m = common::model(SLEEPER);
+            assert!(m.mesh().n_tets() >= 2 * fem::assemble::MIN_ELEMENTS_PER_THREAD);
             let dt = m.critical_dt();
             run(&mut m, 0, 200, dt);
             (dt, m.displacements().to_vec())

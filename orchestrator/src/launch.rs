@@ -53,6 +53,15 @@ pub fn command_line(
     }
 }
 
+/// How a participant is started, besides its command line and paths.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SpawnOptions {
+    /// Append to the log (a resumed run) instead of starting it afresh.
+    pub append_log: bool,
+    /// Ask the participant to place its threads (`protocol::threads::PIN_ENV`).
+    pub pin_threads: bool,
+}
+
 impl Participant {
     /// Starts a participant of `run`.
     pub fn spawn(
@@ -62,8 +71,12 @@ impl Participant {
         scenario: &Path,
         out: &Path,
         log: &Path,
-        append_log: bool,
+        options: SpawnOptions,
     ) -> Result<Participant, String> {
+        let SpawnOptions {
+            append_log,
+            pin_threads,
+        } = options;
         let log_file = std::fs::OpenOptions::new()
             .create(true)
             .write(true)
@@ -88,6 +101,9 @@ impl Participant {
             .stdout(log_file)
             .stderr(log_err)
             .process_group(0);
+        if pin_threads {
+            cmd.env(protocol::threads::PIN_ENV, "1");
+        }
         // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
         unsafe {
             cmd.pre_exec(|| {

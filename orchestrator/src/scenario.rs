@@ -55,6 +55,9 @@ struct Simulation {
     output_interval: Option<Spanned<i64>>,
     /// Steps between coupled checkpoints (0 = none). Default 0.
     checkpoint_interval: Option<Spanned<i64>>,
+    /// Place the protocol-driving threads on one core and the solvers' workers on the others
+    /// (`protocol::threads`). Default false.
+    pin_threads: Option<bool>,
 }
 
 /// `[dem]` / `[fem]`: the orchestrator reads `command`; everything else is the participant's.
@@ -88,6 +91,9 @@ pub struct Scenario {
     pub setup_timeout: f64,
     pub output_interval: u64,
     pub checkpoint_interval: u64,
+    /// Place the run's threads (`protocol::threads`): protocol threads on one core, workers on
+    /// the others.
+    pub pin_threads: bool,
     /// Participant command lines (DEM, FEM); `None` means the built-in server.
     pub commands: [Option<Vec<String>>; 2],
     /// The `[[plot]]` tables with the line each starts on.
@@ -235,6 +241,7 @@ impl Scenario {
             setup_timeout: positive(&sim.setup_timeout, "setup_timeout", 600.0)?,
             output_interval: count(&sim.output_interval, "output_interval")?,
             checkpoint_interval: count(&sim.checkpoint_interval, "checkpoint_interval")?,
+            pin_threads: sim.pin_threads.unwrap_or(false),
             commands: [command(&file.dem, "dem")?, command(&file.fem, "fem")?],
             plots: file
                 .plot
@@ -283,6 +290,19 @@ mod tests {
         assert_eq!(s.scheme, protocol::Scheme::Serial);
         assert_eq!(s.commands[1], Some(vec!["a".to_string()]));
         assert_eq!(s.commands[0], None);
+        assert!(!s.pin_threads);
+    }
+
+    /// Checks: `pin_threads` is read, and a value of the wrong type is refused naming its line.
+    #[test]
+    fn pin_threads_key() {
+        let s = parse(&OK.replace("steps = 10\n", "steps = 10\npin_threads = true\n")).unwrap();
+        assert!(s.pin_threads);
+        let e = parse(&OK.replace("steps = 10\n", "steps = 10\npin_threads = \"yes\"\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("/x/s.toml:3: "), "{e}");
+        assert!(e.contains("pin_threads"), "{e}");
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! exchange in the order PROTOCOL.md prescribes, checkpoints, stop, and failure reporting.
 
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use crate::data::{DemLink, FemLink, Interface};
 use crate::participant::{Announce, Participant};
@@ -189,6 +190,58 @@ pub fn run_dem(
 struct Loop {
     step: u64,
     setup: Option<SetupInfo>,
+    timing: Timing,
+}
+
+/// Where a participant's wall time went over its steps; logged at Stop, so that a user sees
+/// whether a run is bound by a solver or by the coupling.
+#[derive(Default)]
+struct Timing {
+    steps: u64,
+    /// Blocked waiting for the Step command (the other participant and the orchestrator).
+    wait: Duration,
+    /// In the solver's step.
+    solve: Duration,
+    /// Taking and publishing the interface data and the Done status.
+    exchange: Duration,
+}
+
+impl Timing {
+    fn log(&self, role: Role) {
+        if self.steps == 0 {
+            return;
+        }
+        let per_step = |d: Duration| d.as_secs_f64() * 1e6 / self.steps as f64;
+        tracing::info!(
+            %role,
+            steps = self.steps,
+            solve_us = per_step(self.solve),
+            exchange_us = per_step(self.exchange),
+            wait_us = per_step(self.wait),
+            "mean wall time per step"
+        );
+    }
+}
+
+impl Timing {
+    /// Adds one step: the command arrived at `t0`, the solver ran from `t1` to `t2`, the rest
+    /// until now was the exchange.
+    fn add(&mut self, t0: Instant, t1: Instant, t2: Instant) {
+        self.solve += t2 - t1;
+        self.exchange += (t1 - t0) + t2.elapsed();
+    }
+}
+
+/// The next command, with the time waited for it counted when it is a Step.
+fn timed_next(p: &mut Participant, st: &mut Loop) -> Result<(Next, Instant), LoopError> {
+    let t = Instant::now();
+    let n = next(p, st)?;
+    let now = Instant::now();
+    if matches!(n, Next::Step(_)) {
+        st.timing.wait += now - t;
+        st.timing.steps += 1;
+    }
+    Ok((n, now))
 }
 
 /// Turns the loop's outcome into the final status: Stopped was already sent on success;
@@ -303,7 +356,8 @@ fn fem_loop(
     st: &mut Loop,
 ) -> Result<(), LoopError> {
     loop {
-        match next(p, st)? {
+        let (command, t0) = timed_next(p, st)?;
+        match command {
             Next::Setup(c) => {
                 let info = setup_info(p, &c)?;
                 st.step = info.first_step;
@@ -328,17 +382,21 @@ fn fem_loop(
                     Scheme::Parallel if s.step > first => Some(link.receive_forces(s.step - 1)?),
                     Scheme::Parallel => None,
                 };
+                let t1 = Instant::now();
                 solver.step(&s, forces.as_ref().map(|f| f.data()))?;
+                let t2 = Instant::now();
                 drop(forces);
                 // The solver writes the kinematics straight into shared memory.
                 link.publish_kinematics(s.step + 1, s.time + s.dt, |o| solver.kinematics(o))?;
                 p.done(s.step, &solver.monitors())?;
+                st.timing.add(t0, t1, t2);
             }
             Next::Checkpoint(step, dir) => {
                 solver.checkpoint(step, &dir)?;
                 p.done(step, &[])?;
             }
             Next::Stop => {
+                st.timing.log(p.role());
                 solver.finish()?;
                 p.stopped(st.step)?;
                 return Ok(());
@@ -354,7 +412,8 @@ fn dem_loop(
     st: &mut Loop,
 ) -> Result<(), LoopError> {
     loop {
-        match next(p, st)? {
+        let (command, t0) = timed_next(p, st)?;
+        match command {
             Next::Setup(c) => {
                 let info = setup_info(p, &c)?;
                 st.step = info.first_step;
@@ -365,18 +424,22 @@ fn dem_loop(
             }
             Next::Step(s) => {
                 st.step = s.step;
-                {
+                let (t1, t2) = {
                     let kin = link.receive_kinematics(s.step)?;
+                    let t1 = Instant::now();
                     solver.step(&s, kin.data())?;
-                }
+                    (t1, Instant::now())
+                };
                 link.publish_forces(s.step, s.time, |o| solver.forces(o))?;
                 p.done(s.step, &solver.monitors())?;
+                st.timing.add(t0, t1, t2);
             }
             Next::Checkpoint(step, dir) => {
                 solver.checkpoint(step, &dir)?;
                 p.done(step, &[])?;
             }
             Next::Stop => {
+                st.timing.log(p.role());
                 solver.finish()?;
                 p.stopped(st.step)?;
                 return Ok(());

@@ -6,6 +6,7 @@
 //! - [`participant`]: a solver's side: connect, announce, wait for commands, report.
 //! - [`data`]: the per-step arrays between the solvers (interface, forces, kinematics).
 //! - [`driver`]: the whole participant loop for a FEM or a DEM solver behind a trait.
+//! - [`threads`]: the solvers' rayon pools and the optional placement of a run's threads.
 //! - [`cli`]: the participant command line (`--run --role --config --out`, `--check`).
 //! - [`coordinator`]: the orchestrator's side: create services, broadcast commands, gather
 //!   statuses, watch peers.
@@ -18,6 +19,7 @@ pub mod data;
 pub mod driver;
 pub mod names;
 pub mod participant;
+pub mod threads;
 pub mod types;
 
 mod error;

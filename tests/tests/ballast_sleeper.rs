@@ -108,6 +108,14 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
     for pvd in ["dem/stones.pvd", "dem/contacts.pvd", "fem/fem.pvd"] {
         assert!(r.read(pvd).contains("<DataSet"), "{pvd} lists no frames");
     }
+    // The scenario places the threads (pin_threads = true): all three processes say so, and each
+    // participant logs where its step time went.
+    for log in ["logs/orchestrator.log", "logs/dem.log", "logs/fem.log"] {
+        assert!(r.read(log).contains("threads placed"), "{log}");
+    }
+    for log in ["logs/dem.log", "logs/fem.log"] {
+        assert!(r.read(log).contains("mean wall time per step"), "{log}");
+    }
     r.assert_clean();
 }
 
