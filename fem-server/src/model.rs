@@ -601,17 +601,22 @@ impl Model {
 
     /// Mean displacement (m) of the nodes of a set or surface.
     pub fn mean_displacement(&self, set: &str) -> Result<[f64; 3]> {
-        let nodes = self.nodes_of(set)?;
+        Ok(self.mean_displacement_of(&self.nodes_of(set)?))
+    }
+
+    /// Mean displacement (m) of the nodes `nodes` (e.g. [`Model::nodes_of`] of a set, kept).
+    pub fn mean_displacement_of(&self, nodes: &[u32]) -> [f64; 3] {
         let mut s = [0.0; 3];
-        for &i in &nodes {
+        for &i in nodes {
             for c in 0..3 {
                 s[c] += self.u[i as usize][c];
             }
         }
-        Ok(s.map(|x| x / nodes.len().max(1) as f64))
+        s.map(|x| x / nodes.len().max(1) as f64)
     }
 
-    fn nodes_of(&self, set: &str) -> Result<Vec<u32>> {
+    /// The nodes of a set or surface, ascending.
+    pub fn nodes_of(&self, set: &str) -> Result<Vec<u32>> {
         self.mesh
             .nodes_of(set)
             .ok_or_else(|| unknown_set(&self.mesh, "monitor", set))
@@ -638,12 +643,11 @@ impl Model {
         Ok(r)
     }
 
-    /// Total external load (N) at the current time: gravity + loads + coupling forces.
+    /// Total external load (N) at the current time: gravity + loads + coupling forces (summed
+    /// source by source; a monitor of every coupled step, so without assembling the nodal vector).
     pub fn total_external_load(&self) -> [f64; 3] {
-        let mut fe = vec![[0.0; 3]; self.mesh.n_nodes()];
-        self.external_force(self.time, &mut fe);
-        let mut s = [0.0; 3];
-        for f in &fe {
+        let mut s = self.applied_load();
+        for f in self.gravity.iter().chain(&self.coupling) {
             for c in 0..3 {
                 s[c] += f[c];
             }

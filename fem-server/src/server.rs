@@ -21,13 +21,14 @@ pub const CHECKPOINT_FILE: &str = "fem.ckpt";
 /// The FEM participant's state.
 pub struct FemParticipant {
     config: PathBuf,
-    scenario: Option<Scenario>,
     out: PathBuf,
     model: Option<Model>,
     writer: Option<OutputWriter>,
     positions: Vec<[f64; 3]>,
     velocities: Vec<[f64; 3]>,
     forces: Vec<[f64; 3]>,
+    /// The nodes of each displacement monitor's set (None: no such set, the monitor is NaN).
+    monitor_nodes: Vec<Option<Vec<u32>>>,
 }
 
 /// Setup errors: bad or missing input (an unreadable or malformed mesh, inverted elements, bad
@@ -48,13 +49,13 @@ impl FemParticipant {
     pub fn new(config: &Path, out: &Path) -> FemParticipant {
         FemParticipant {
             config: config.to_path_buf(),
-            scenario: None,
             out: out.to_path_buf(),
             model: None,
             writer: None,
             positions: Vec::new(),
             velocities: Vec::new(),
             forces: Vec::new(),
+            monitor_nodes: Vec::new(),
         }
     }
 
@@ -107,9 +108,14 @@ impl FemSolver for FemParticipant {
         self.velocities = vec![[0.0; 3]; n];
         self.forces = vec![[0.0; 3]; n];
         model.interface_kinematics(&mut self.positions, &mut self.velocities);
+        self.monitor_nodes = cfg
+            .output
+            .displacement
+            .iter()
+            .map(|s| model.nodes_of(s).ok())
+            .collect();
         self.model = Some(model);
         self.writer = Some(writer);
-        self.scenario = Some(scenario);
         tracing::info!(
             interface_nodes = n,
             critical_dt = setup.critical_dt,
@@ -166,10 +172,12 @@ impl FemSolver for FemParticipant {
             return Vec::new();
         };
         let mut model_values = Vec::new();
-        if let Some(cfg) = self.scenario.as_ref().and_then(|s| s.fem().ok()) {
-            for s in &cfg.output.displacement {
-                model_values.extend(model.mean_displacement(s).unwrap_or([f64::NAN; 3]));
-            }
+        for nodes in &self.monitor_nodes {
+            model_values.extend(
+                nodes
+                    .as_ref()
+                    .map_or([f64::NAN; 3], |n| model.mean_displacement_of(n)),
+            );
         }
         model_values.extend(model.total_external_load());
         model_values.push(model.kinetic_energy());
