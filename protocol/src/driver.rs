@@ -198,7 +198,8 @@ struct Loop {
 #[derive(Default)]
 struct Timing {
     steps: u64,
-    /// Blocked waiting for the Step command (the other participant and the orchestrator).
+    /// Blocked waiting for the Step commands after the first (the other participant and the
+    /// orchestrator).
     wait: Duration,
     /// In the solver's step.
     solve: Duration,
@@ -221,9 +222,7 @@ impl Timing {
             "mean wall time per step"
         );
     }
-}
 
-impl Timing {
     /// Adds one step: the command arrived at `t0`, the solver ran from `t1` to `t2`, the rest
     /// until now was the exchange.
     fn add(&mut self, t0: Instant, t1: Instant, t2: Instant) {
@@ -232,13 +231,16 @@ impl Timing {
     }
 }
 
-/// The next command, with the time waited for it counted when it is a Step.
+/// The next command, with the time waited for it counted when it is a Step other than the first
+/// (before the first, a participant waits for the other's setup, e.g. a ballast deposition).
 fn timed_next(p: &mut Participant, st: &mut Loop) -> Result<(Next, Instant), LoopError> {
     let t = Instant::now();
     let n = next(p, st)?;
     let now = Instant::now();
     if matches!(n, Next::Step(_)) {
-        st.timing.wait += now - t;
+        if st.timing.steps > 0 {
+            st.timing.wait += now - t;
+        }
         st.timing.steps += 1;
     }
     Ok((n, now))
