@@ -119,8 +119,10 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
             procs.p.push(p);
         }
         // Only now: the participants inherit the affinity of the thread that starts them.
-        if sc.pin_threads {
-            place_protocol_thread();
+        if sc.pin_threads
+            && let Some(p) = protocol::threads::placement()
+        {
+            protocol::threads::pin_protocol_thread(&p);
         }
         drive(sc, opts, &mut coord, &mut procs)
     })();
@@ -240,17 +242,6 @@ fn wait_error(e: WaitError, procs: &Procs, phase: &str) -> RunError {
         WaitError::Transport(e) => {
             RunError::new(Exit::Internal, format!("shared memory error {phase}: {e}"))
         }
-    }
-}
-
-/// Moves this (the orchestrator's protocol) thread to the placement's protocol core, where the
-/// participants put their loop threads. A failure only costs speed: warn and go on.
-fn place_protocol_thread() {
-    use protocol::threads::{Placement, pin_current_thread};
-    match Placement::of_current_thread().and_then(|p| pin_current_thread(&[p.protocol]).map(|()| p))
-    {
-        Ok(p) => tracing::info!(protocol = p.protocol, workers = ?p.workers, "threads placed"),
-        Err(e) => tracing::warn!("cannot place the orchestrator's thread: {e}"),
     }
 }
 

@@ -116,6 +116,23 @@ pub fn worker_pool(
         .map_err(|e| format!("cannot start the threads: {e}"))
 }
 
+/// The placement of this process's threads, or None (with a warning) when it cannot be found: a
+/// placement only changes speed, so a run goes on without one.
+pub fn placement() -> Option<Placement> {
+    Placement::of_current_thread()
+        .map_err(|e| tracing::warn!("cannot place the threads: {e}"))
+        .ok()
+}
+
+/// Moves the calling thread, one that drives the protocol, to the placement's protocol core;
+/// logs "threads placed", or warns when it cannot.
+pub fn pin_protocol_thread(p: &Placement) {
+    match pin_current_thread(&[p.protocol]) {
+        Ok(()) => tracing::info!(protocol = p.protocol, workers = ?p.workers, "threads placed"),
+        Err(e) => tracing::warn!("cannot place the protocol thread: {e}"),
+    }
+}
+
 /// Runs a participant's loop `f` on a worker of a fresh pool of `threads` workers. When the
 /// environment asks for placement ([`PIN_ENV`]), the workers go to the placement's worker cores and
 /// the thread running `f` to its protocol core.
@@ -123,24 +140,11 @@ pub fn run_participant<R: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> R + Send,
 ) -> Result<R, String> {
-    // A placement that fails only costs speed: warn and run unplaced.
-    let placement = match pin_requested().then(Placement::of_current_thread) {
-        Some(Ok(p)) => {
-            tracing::info!(protocol = p.protocol, workers = ?p.workers, "threads placed");
-            Some(p)
-        }
-        Some(Err(e)) => {
-            tracing::warn!("cannot place the threads: {e}");
-            None
-        }
-        None => None,
-    };
+    let placement = pin_requested().then(placement).flatten();
     let pool = worker_pool(threads, placement.as_ref())?;
     Ok(pool.install(|| {
-        if let Some(p) = &placement
-            && let Err(e) = pin_current_thread(&[p.protocol])
-        {
-            tracing::warn!("cannot place the protocol thread: {e}");
+        if let Some(p) = &placement {
+            pin_protocol_thread(p);
         }
         f()
     }))

@@ -20,7 +20,7 @@
 //! Every variant first lays the sleeper on the bed: it starts 0.5 mm above the settled bed and
 //! rests on it after ~15 ms (`LAY_TIME`), so that all measure steps of the same, nearly
 //! stationary state (bed and sleeper in contact), not the free fall of some and the landing of
-//! others. The serial variants follow the same trajectory bit for bit. Threads: rayon's default
+//! others. The serial variants do the same computations in the same order. Threads: rayon's default
 //! (both cores) everywhere, each solver computing on its own pool as the participants do. The bed
 //! comes from the test cache (deposited on first use).
 //!
@@ -160,7 +160,7 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
         );
         (s, placed)
     });
-    // Each solver on its own pool, as in the participants.
+    // Both solvers on one pool, the loop inside it as in the participants.
     let in_process = |pair: &mut InProcess, steps: u64| {
         pool.install(|| {
             (0..steps).fold((Duration::ZERO, Duration::ZERO), |(d, f), _| {
