@@ -2,7 +2,10 @@
 //!
 //! Triangle (v0, v1, v2) has outward normal n = (v1−v0)×(v2−v0)/|…| (out of the FEM body). Its prism is
 //! {x : n·(x−v0) ≤ 0, n·(x−v0) ≥ −t, inside the three side planes}, thickness t = factor·√(2A_ref) fixed from
-//! the reference area. Contact forces are split to the nodes by the barycentric weights of the contact point
+//! the reference area. Where the surface folds sharply (a convex edge whose faces meet at less than 90°,
+//! such as the base and a sloped side of a sleeper), the prism extruded along −n would reach past the
+//! neighbouring face, out of the body; there the neighbour's plane bounds the prism as well
+//! ([`FemSurface::clip_planes`]). Contact forces are split to the nodes by the barycentric weights of the contact point
 //! projected on the triangle (clamped to it), and the triangle's velocity at that point is the same
 //! interpolation of the nodal velocities, so Σ nodal forces = Σ contact forces exactly (Σ wᵢ = 1).
 
@@ -21,6 +24,9 @@ pub struct FemSurface {
     pub velocities: Vec<Vector3<f64>>,
     /// Prism thickness per triangle (m).
     pub thickness: Vec<f64>,
+    /// Per triangle, for its edges v0→v1, v1→v2, v2→v0: the neighbour across the edge whose plane also
+    /// bounds the prism ([`NO_WEDGE`] for none), see [`wedge_neighbours`].
+    pub wedge: Vec<[u32; 3]>,
     /// Force by the stones on each node during the last step (N).
     pub nodal_forces: Vec<Vector3<f64>>,
     /// Material group index of the FEM particles.
@@ -54,6 +60,7 @@ impl FemSurface {
             thickness.push(thickness_factor * twice_area.sqrt());
         }
         Ok(FemSurface {
+            wedge: wedge_neighbours(&pos, triangles),
             triangles: triangles.to_vec(),
             velocities: vec![Vector3::zeros(); pos.len()],
             nodal_forces: vec![Vector3::zeros(); pos.len()],
@@ -91,12 +98,85 @@ impl FemSurface {
         self.triangles[k].map(|i| self.positions[i as usize])
     }
 
+    /// The clip planes (n·x ≤ d, world frame, m) of prism k at the current positions: the 5 of
+    /// [`prism_planes`], then the current plane of each [`FemSurface::wedge`] neighbour. Returns the planes
+    /// and how many of them are used.
+    pub fn clip_planes(&self, k: usize) -> ([(Vector3<f64>, f64); 8], usize) {
+        let c = self.corners(k);
+        let mut out = [(Vector3::zeros(), 0.0); 8];
+        out[..5].copy_from_slice(&prism_planes(&c, self.thickness[k]));
+        let mut len = 5;
+        for &m in self.wedge.get(k).into_iter().flatten() {
+            if m != NO_WEDGE {
+                let cm = self.corners(m as usize);
+                let n = triangle_normal(&cm);
+                out[len] = (n, n.dot(&cm[0]));
+                len += 1;
+            }
+        }
+        (out, len)
+    }
+
     /// The 6 vertices of prism k (top triangle then bottom).
     pub fn prism_vertices(&self, k: usize) -> [Vector3<f64>; 6] {
         let [a, b, c] = self.corners(k);
         let n = (b - a).cross(&(c - a)).normalize() * self.thickness[k];
         [a, b, c, a - n, b - n, c - n]
     }
+}
+
+/// No wedge neighbour across an edge.
+pub const NO_WEDGE: u32 = u32::MAX;
+
+/// For every triangle and edge (v0→v1, v1→v2, v2→v0), the neighbour across the edge when the edge is convex
+/// and the two outward normals turn by more than 60° (n·n' < 1/2), else [`NO_WEDGE`]. A prism reaches past the
+/// neighbour's plane only when the turn exceeds 90° (the faces meet at less than 90°); the margin keeps a
+/// deforming body's wedges. Neighbours are found by the shared edge traversed the other way (consistently
+/// oriented surfaces; edges of three or more triangles have none). Convexity: this triangle's third vertex
+/// lies strictly inside the neighbour's plane (by more than 1e-9 of the edge's length).
+pub fn wedge_neighbours(pos: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
+    let mut edges: std::collections::HashMap<(u32, u32), (u32, u32)> =
+        std::collections::HashMap::with_capacity(3 * triangles.len());
+    for (k, t) in triangles.iter().enumerate() {
+        for e in 0..3 {
+            let key = (t[e], t[(e + 1) % 3]);
+            // A repeated directed edge marks a non-manifold or inconsistently oriented surface.
+            edges
+                .entry(key)
+                .and_modify(|v| v.0 = NO_WEDGE)
+                .or_insert((k as u32, e as u32));
+        }
+    }
+    triangles
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let ck = t.map(|i| pos[i as usize]);
+            let nk = triangle_normal(&ck);
+            std::array::from_fn(|e| {
+                let (a, b) = (t[e], t[(e + 1) % 3]);
+                let Some(&(m, _)) = edges.get(&(b, a)) else {
+                    return NO_WEDGE;
+                };
+                if m == NO_WEDGE
+                    || m as usize == k
+                    || edges.get(&(a, b)).map(|v| v.0) != Some(k as u32)
+                {
+                    return NO_WEDGE;
+                }
+                let cm = triangles[m as usize].map(|i| pos[i as usize]);
+                let nm = triangle_normal(&cm);
+                let third = ck[(e + 2) % 3];
+                let edge_len = (ck[(e + 1) % 3] - ck[e]).norm();
+                let convex = nm.dot(&(third - ck[e])) < -1e-9 * edge_len;
+                if convex && nk.dot(&nm) < 0.5 {
+                    m
+                } else {
+                    NO_WEDGE
+                }
+            })
+        })
+        .collect()
 }
 
 /// Unit outward normal of triangle (a, b, c).

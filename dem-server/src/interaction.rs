@@ -9,7 +9,7 @@ use crate::contact::law::{ContactForce, RelKin, ShearState, volumetric};
 use crate::contact::material::PairMaterial;
 use crate::contact::sat::{SepAxis, separated};
 use crate::dynamics::{Body, Motion};
-use crate::fem_surface::{FemSurface, barycentric_clamped, prism_planes, triangle_normal};
+use crate::fem_surface::{FemSurface, barycentric_clamped, triangle_normal};
 use crate::geom::Polyhedron;
 use crate::wall::Wall;
 
@@ -139,7 +139,8 @@ pub fn evaluate(w: &World, p: &mut Pair, s: &mut Scratch) {
             let t = w.fem.thickness[k as usize];
             let n = triangle_normal(&c);
             let inside = (c[0] + c[1] + c[2]) / 3.0 - 0.5 * t * n;
-            let g = poly_planes(&pa, &prism_planes(&c, t), inside, NormalRule::Fixed, -n, s);
+            let (planes, used) = w.fem.clip_planes(k as usize);
+            let g = poly_planes(&pa, &planes[..used], inside, NormalRule::Fixed, -n, s);
             let (vb, wts) = match g {
                 Some(g) => {
                     let wts = barycentric_clamped(&c, &g.centroid);

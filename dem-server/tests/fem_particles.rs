@@ -176,3 +176,69 @@ fn triangles_follow_received_positions() {
         .expect("contact after lifting");
     assert!((r.volume - a * a * 1e-3).abs() < 1e-10 * a * a * 1e-3);
 }
+
+/// A sharp convex edge of the FEM surface, as along a sleeper's base: a horizontal base (z = 0, outward
+/// normal −z, y ≤ 0.15 m) meeting a side face that rises inwards at 16.9° from the vertical (to y = 0.1175
+/// m at z = 0.107 m), an interior angle of 73.1°. Extruded along their inward normals, the prisms reach past
+/// the other face: the side face's (t = 75 mm) by a wedge under the base, z ≥ 0.303 (y − 0.15), the base's
+/// (t = 87 mm) beyond the sloped face. Bounded by the neighbour's plane they stay in the body. Checks:
+/// - a cube 2 mm under the base at the edge (y 0.125–0.145 m) touches nothing (unbounded: the wedge, 4.5–7.6
+///   mm deep there, overlaps it by 1.8e-6 m³);
+/// - a cube beside the sloped face, outside the body, touches nothing;
+/// - a cube entering the base 2 mm at the edge overlaps both prisms by its slab in the body, 2·a²·2 mm: near
+///   a convex edge the two prisms share the body's corner, and both count it (as with any prism
+///   extrusion; a 90° edge does the same);
+/// - the same cube away from the edge, beyond the side prism's reach, overlaps the base prisms only, a²·2 mm.
+///
+/// The volumes are exact clippings: tolerance round-off, 1e-9 relative.
+#[test]
+fn prisms_at_a_sharp_edge_stay_inside_the_body() {
+    let mut s = scene();
+    let nodes = [
+        [-0.1, 0.0, 0.0],
+        [0.1, 0.0, 0.0],
+        [0.1, 0.15, 0.0],
+        [-0.1, 0.15, 0.0],
+        [0.1, 0.1175, 0.107],
+        [-0.1, 0.1175, 0.107],
+    ];
+    // Base (outward −z) and side face (outward +y, +z), consistently oriented: edge 3→2 of the base is
+    // edge 2→3 of the side.
+    let tris = [[0, 2, 1], [0, 3, 2], [3, 4, 2], [3, 5, 4]];
+    s.fem_material = 1;
+    s.set_fem_surface(&nodes, &tris).unwrap();
+    assert!(s.fem.thickness[0] > 0.08 && s.fem.thickness[2] > 0.07);
+    let a = 0.02;
+    let volume_at = |c: [f64; 3]| {
+        let mut s = s.clone();
+        s.add_body(
+            cube(a),
+            Placement {
+                centroid: Vector3::from(c),
+                rotation: UnitQuaternion::identity(),
+            },
+            0,
+        );
+        s.compute_contacts(1e-5);
+        s.pairs
+            .iter()
+            .filter_map(|p| p.result.map(|r| r.volume))
+            .sum::<f64>()
+    };
+    let slab = a * a * 2e-3;
+    let under = volume_at([0.0, 0.135, -0.002 - 0.5 * a]);
+    assert_eq!(under, 0.0, "2 mm under the base at the edge");
+    let beside = volume_at([0.0, 0.152, 0.045]);
+    assert_eq!(beside, 0.0, "outside the sloped face");
+    let edge = volume_at([0.0, 0.135, 2e-3 - 0.5 * a]);
+    assert!(
+        (edge - 2.0 * slab).abs() < 1e-9 * slab,
+        "at the edge: V = {edge} vs 2 a² 2 mm = {}",
+        2.0 * slab
+    );
+    let inner = volume_at([0.0, 0.04, 2e-3 - 0.5 * a]);
+    assert!(
+        (inner - slab).abs() < 1e-9 * slab,
+        "away from the edge: V = {inner} vs a² 2 mm = {slab}"
+    );
+}
