@@ -5,9 +5,9 @@
 //! the reference area. Where the surface folds sharply (a convex edge whose faces meet at less than 90°,
 //! such as the base and a sloped side of a sleeper), the prism extruded along −n would reach past the
 //! neighbouring face, out of the body; there the neighbour's plane bounds the prism as well
-//! ([`FemSurface::clip_planes`]). Contact forces are split to the nodes by the barycentric weights of the contact point
-//! projected on the triangle (clamped to it), and the triangle's velocity at that point is the same
-//! interpolation of the nodal velocities, so Σ nodal forces = Σ contact forces exactly (Σ wᵢ = 1).
+//! ([`FemSurface::clip_planes`]). Contact forces are split to the nodes by the barycentric weights of the
+//! contact point projected on the triangle (clamped to it), and the triangle's velocity at that point is the
+//! same interpolation of the nodal velocities, so Σ nodal forces = Σ contact forces exactly (Σ wᵢ = 1).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -135,7 +135,8 @@ pub const NO_WEDGE: u32 = u32::MAX;
 /// oriented surfaces; edges of three or more triangles have none). Convexity: this triangle's third vertex
 /// lies strictly inside the neighbour's plane (by more than 1e-9 of the edge's length).
 pub fn wedge_neighbours(pos: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
-    let mut edges: std::collections::HashMap<(u32, u32), (u32, u32)> =
+    // Directed edge -> the triangle that has it.
+    let mut edges: std::collections::HashMap<(u32, u32), u32> =
         std::collections::HashMap::with_capacity(3 * triangles.len());
     for (k, t) in triangles.iter().enumerate() {
         for e in 0..3 {
@@ -143,8 +144,8 @@ pub fn wedge_neighbours(pos: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<[u3
             // A repeated directed edge marks a non-manifold or inconsistently oriented surface.
             edges
                 .entry(key)
-                .and_modify(|v| v.0 = NO_WEDGE)
-                .or_insert((k as u32, e as u32));
+                .and_modify(|v| *v = NO_WEDGE)
+                .or_insert(k as u32);
         }
     }
     triangles
@@ -155,13 +156,10 @@ pub fn wedge_neighbours(pos: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<[u3
             let nk = triangle_normal(&ck);
             std::array::from_fn(|e| {
                 let (a, b) = (t[e], t[(e + 1) % 3]);
-                let Some(&(m, _)) = edges.get(&(b, a)) else {
+                let Some(&m) = edges.get(&(b, a)) else {
                     return NO_WEDGE;
                 };
-                if m == NO_WEDGE
-                    || m as usize == k
-                    || edges.get(&(a, b)).map(|v| v.0) != Some(k as u32)
-                {
+                if m == NO_WEDGE || m as usize == k || edges.get(&(a, b)) != Some(&(k as u32)) {
                     return NO_WEDGE;
                 }
                 let cm = triangles[m as usize].map(|i| pos[i as usize]);
