@@ -1,12 +1,14 @@
-//! The complete participant loop behind a trait, one per role: the solver implements
-//! [`FemSolver`] or [`DemSolver`], and [`run_fem`] / [`run_dem`] do the handshake, the data
-//! exchange in the order PROTOCOL.md prescribes, checkpoints, stop, and failure reporting.
+//! The complete participant loop, one for both roles: the solver implements [`FemSolver`] or
+//! [`DemSolver`] (its configuration), whose setup returns the running solver ([`FemRunning`],
+//! [`DemRunning`]); [`run_fem`] / [`run_dem`] do the handshake, the data exchange in the order of
+//! [`crate::scheme`], checkpoints, stop, and failure reporting.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use crate::data::{DemLink, FemLink, Interface};
 use crate::participant::{Announce, Participant};
+use crate::scheme;
 use crate::{
     Command, CommandKind, Error, FLAG_OUTPUT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId,
     Scheme, Vec3,
@@ -99,7 +101,7 @@ pub struct FemSetup {
     pub triangles: Vec<[u32; 3]>,
     /// Largest stable step (s), own safety included.
     pub critical_dt: f64,
-    /// Names of the monitor values [`FemSolver::monitors`] returns.
+    /// Names of the monitor values [`Running::monitors`] returns.
     pub monitor_names: Vec<String>,
 }
 
@@ -108,20 +110,32 @@ pub struct FemSetup {
 pub struct DemSetup {
     /// Largest stable step (s), own safety included.
     pub critical_dt: f64,
-    /// Names of the monitor values [`DemSolver::monitors`] returns.
+    /// Names of the monitor values [`Running::monitors`] returns.
     pub monitor_names: Vec<String>,
 }
 
-/// A FEM solver as a participant.
+/// A FEM solver before Setup: its configuration. Setup builds (or restores) the model and
+/// returns the running solver, so that no step can meet an unbuilt model.
 pub trait FemSolver {
-    /// Builds (or restores) the model and returns its interface.
-    fn setup(&mut self, info: &SetupInfo) -> Result<FemSetup, SolverError>;
-    /// Interface kinematics at the current time level, one entry per interface node. Writes
-    /// straight into shared memory: every entry must be written.
-    fn kinematics(&self, out: &mut [Kinematics]);
-    /// Advances from t_n to t_{n+1}. `forces` (N, on each interface node) replaces the held
-    /// coupling load; `None` (first step of a parallel run) keeps the held one.
-    fn step(&mut self, step: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError>;
+    type Running: FemRunning;
+    /// Builds (or restores) the model; returns its interface and the running solver.
+    fn setup(&mut self, info: &SetupInfo) -> Result<(FemSetup, Self::Running), SolverError>;
+}
+
+/// A DEM solver before Setup: its configuration.
+pub trait DemSolver {
+    type Running: DemRunning;
+    /// Builds (or restores) the scene with the FEM interface as FEM particles; returns the
+    /// running solver.
+    fn setup(
+        &mut self,
+        info: &SetupInfo,
+        interface: &Interface,
+    ) -> Result<(DemSetup, Self::Running), SolverError>;
+}
+
+/// What a running solver of either role does besides its step.
+pub trait Running {
     /// Monitor values after the last step.
     fn monitors(&self) -> Vec<f64>;
     /// Writes the complete state after `step` completed steps into `dir`.
@@ -130,21 +144,25 @@ pub trait FemSolver {
     fn finish(&mut self) -> Result<(), SolverError>;
 }
 
-/// A DEM solver as a participant.
-pub trait DemSolver {
-    /// Builds (or restores) the scene with the FEM interface as FEM particles.
-    fn setup(&mut self, info: &SetupInfo, interface: &Interface) -> Result<DemSetup, SolverError>;
-    /// Advances one step with the FEM particles placed at `kinematics` (x_n, v_n).
-    fn step(&mut self, step: &StepInfo, kinematics: &[Kinematics]) -> Result<(), SolverError>;
-    /// Forces (N) the stones exerted on each interface node during the last step. Writes
-    /// straight into shared memory: every entry must be written.
-    fn forces(&self, out: &mut [Vec3]);
-    /// Monitor values after the last step.
-    fn monitors(&self) -> Vec<f64>;
-    /// Writes the complete state after `step` completed steps into `dir`.
-    fn checkpoint(&mut self, step: u64, dir: &std::path::Path) -> Result<(), SolverError>;
-    /// Called on Stop: finish outputs.
-    fn finish(&mut self) -> Result<(), SolverError>;
+/// A running FEM solver.
+pub trait FemRunning: Running {
+    /// Interface kinematics `[position (m), velocity (m/s)]` at the current time level, one
+    /// entry per interface node, global frame. Writes straight into shared memory: every entry
+    /// must be written.
+    fn kinematics(&self, out: &mut [[[f64; 3]; 2]]);
+    /// Advances from t_n to t_{n+1}. `forces` (N, on each interface node, global frame) replaces
+    /// the held coupling load; `None` (first step of a parallel run) keeps the held one.
+    fn step(&mut self, step: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError>;
+}
+
+/// A running DEM solver.
+pub trait DemRunning: Running {
+    /// Advances one step with the FEM particles placed at `kinematics` (`[x_n, v_n]` per
+    /// interface node, m and m/s, global frame).
+    fn step(&mut self, step: &StepInfo, kinematics: &[[[f64; 3]; 2]]) -> Result<(), SolverError>;
+    /// Forces (N, global frame) the stones exerted on each interface node during the last step.
+    /// Writes straight into shared memory: every entry must be written.
+    fn forces(&self, out: &mut [[f64; 3]]) -> Result<(), SolverError>;
 }
 
 /// Why a participant loop ended without a clean Stop.
@@ -159,37 +177,183 @@ pub enum DriverError {
 }
 
 /// Runs a FEM participant until Stop: connect, Hello, Setup, the steps, checkpoints.
-pub fn run_fem(
+pub fn run_fem<S: FemSolver>(
     run: &RunId,
     announce: &Announce,
-    solver: &mut dyn FemSolver,
+    solver: &mut S,
 ) -> Result<(), DriverError> {
     let mut p = Participant::connect(run, Role::Fem)?;
-    let mut link = FemLink::new(&p)?;
+    let link = FemLink::new(&p)?;
     p.hello(announce)?;
-    let mut state = Loop::default();
-    let result = fem_loop(&mut p, &mut link, solver, &mut state);
-    report(&p, state.step, result)
+    run_seat(&mut p, &mut FemSeat { link, solver })
 }
 
 /// Runs a DEM participant until Stop.
-pub fn run_dem(
+pub fn run_dem<S: DemSolver>(
     run: &RunId,
     announce: &Announce,
-    solver: &mut dyn DemSolver,
+    solver: &mut S,
 ) -> Result<(), DriverError> {
     let mut p = Participant::connect(run, Role::Dem)?;
-    let mut link = DemLink::new(&p)?;
+    let link = DemLink::new(&p)?;
     p.hello(announce)?;
-    let mut state = Loop::default();
-    let result = dem_loop(&mut p, &mut link, solver, &mut state);
-    report(&p, state.step, result)
+    run_seat(&mut p, &mut DemSeat { link, solver })
+}
+
+/// The role-specific half of the participant loop: what a role exchanges at Setup and in a step
+/// (PROTOCOL.md §4). Everything else — the order of commands, checkpoints, Stop, failures and
+/// timing — is [`participant_loop`]'s, the same for both roles.
+trait Seat {
+    type Running: Running;
+    /// The Setup exchange around the solver's setup; returns the running solver and what Ready
+    /// reports (critical step, monitor names).
+    fn setup(&mut self, info: &SetupInfo)
+    -> Result<(Self::Running, f64, Vec<String>), LoopError>;
+    /// One step: take the peer's data, step the solver, publish this role's data. Returns when
+    /// the solver started and ended (for the timing).
+    fn step(
+        &mut self,
+        running: &mut Self::Running,
+        info: &SetupInfo,
+        s: &StepInfo,
+    ) -> Result<(Instant, Instant), LoopError>;
+}
+
+struct FemSeat<'a, S> {
+    link: FemLink,
+    solver: &'a mut S,
+}
+
+impl<S: FemSolver> Seat for FemSeat<'_, S> {
+    type Running = S::Running;
+
+    fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, f64, Vec<String>), LoopError> {
+        let (setup, running) = self.solver.setup(info)?;
+        self.link.publish_interface(&setup.nodes, &setup.triangles)?;
+        self.link
+            .publish_kinematics(info.first_step, info.start_time, |o| {
+                running.kinematics(Kinematics::as_pairs_mut(o))
+            })?;
+        Ok((running, setup.critical_dt, setup.monitor_names))
+    }
+
+    fn step(
+        &mut self,
+        running: &mut S::Running,
+        info: &SetupInfo,
+        s: &StepInfo,
+    ) -> Result<(Instant, Instant), LoopError> {
+        let forces = match scheme::fem_forces_step(info.scheme, s.step, info.first_step) {
+            Some(n) => Some(self.link.receive_forces(n)?),
+            None => None,
+        };
+        let t1 = Instant::now();
+        running.step(s, forces.as_ref().map(|f| Vec3::as_arrays(f.data())))?;
+        let t2 = Instant::now();
+        drop(forces);
+        // The solver writes the kinematics straight into shared memory.
+        self.link.publish_kinematics(s.step + 1, s.time + s.dt, |o| {
+            running.kinematics(Kinematics::as_pairs_mut(o))
+        })?;
+        Ok((t1, t2))
+    }
+}
+
+struct DemSeat<'a, S> {
+    link: DemLink,
+    solver: &'a mut S,
+}
+
+impl<S: DemSolver> Seat for DemSeat<'_, S> {
+    type Running = S::Running;
+
+    fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, f64, Vec<String>), LoopError> {
+        let interface = self.link.receive_interface()?;
+        let (setup, running) = self.solver.setup(info, &interface)?;
+        Ok((running, setup.critical_dt, setup.monitor_names))
+    }
+
+    fn step(
+        &mut self,
+        running: &mut S::Running,
+        _info: &SetupInfo,
+        s: &StepInfo,
+    ) -> Result<(Instant, Instant), LoopError> {
+        let (t1, t2) = {
+            let kin = self
+                .link
+                .receive_kinematics(scheme::dem_kinematics_step(s.step))?;
+            let t1 = Instant::now();
+            running.step(s, Kinematics::as_pairs(kin.data()))?;
+            (t1, Instant::now())
+        };
+        // The solver writes the forces straight into shared memory.
+        let mut filled = Ok(());
+        self.link.publish_forces(s.step, s.time, |o| {
+            filled = running.forces(Vec3::as_arrays_mut(o))
+        })?;
+        filled?;
+        Ok((t1, t2))
+    }
+}
+
+/// Connect-to-Stop for one role: the loop of PROTOCOL.md §4, then the final status.
+fn run_seat<S: Seat>(p: &mut Participant, seat: &mut S) -> Result<(), DriverError> {
+    let mut st = Loop::default();
+    let result = participant_loop(p, seat, &mut st);
+    report(p, st.step, result)
+}
+
+/// The participant's state diagram: before Setup only Setup (or Stop) is accepted; after it,
+/// Steps, Checkpoints and finally Stop.
+fn participant_loop<S: Seat>(
+    p: &mut Participant,
+    seat: &mut S,
+    st: &mut Loop,
+) -> Result<(), LoopError> {
+    let protocol = |m: &str| LoopError::Solver(SolverError::new(FailCode::Protocol, m));
+    let (info, mut running) = match timed_next(p, st)?.0 {
+        Next::Setup(c) => {
+            let info = setup_info(p, &c)?;
+            st.step = info.first_step;
+            let (running, critical_dt, monitor_names) = seat.setup(&info)?;
+            p.ready(critical_dt, &monitor_names)?;
+            (info, running)
+        }
+        Next::Stop => {
+            p.stopped(st.step)?;
+            return Ok(());
+        }
+        Next::Step(_) => return Err(protocol("Step before Setup")),
+        Next::Checkpoint(..) => return Err(protocol("Checkpoint before Setup")),
+    };
+    loop {
+        let (command, t0) = timed_next(p, st)?;
+        match command {
+            Next::Setup(_) => return Err(protocol("second Setup")),
+            Next::Step(s) => {
+                st.step = s.step;
+                let (t1, t2) = seat.step(&mut running, &info, &s)?;
+                p.done(s.step, &running.monitors())?;
+                st.timing.add(t0, t1, t2);
+            }
+            Next::Checkpoint(step, dir) => {
+                running.checkpoint(step, &dir)?;
+                p.done(step, &[])?;
+            }
+            Next::Stop => {
+                st.timing.log(p.role());
+                running.finish()?;
+                p.stopped(st.step)?;
+                return Ok(());
+            }
+        }
+    }
 }
 
 #[derive(Default)]
 struct Loop {
     step: u64,
-    setup: Option<SetupInfo>,
     timing: Timing,
 }
 
@@ -235,7 +399,7 @@ impl Timing {
 /// (before the first, a participant waits for the other's setup, e.g. a ballast deposition).
 fn timed_next(p: &mut Participant, st: &mut Loop) -> Result<(Next, Instant), LoopError> {
     let t = Instant::now();
-    let n = next(p, st)?;
+    let n = next(p)?;
     let now = Instant::now();
     if matches!(n, Next::Step(_)) {
         if st.timing.steps > 0 {
@@ -325,8 +489,7 @@ fn step_info(c: &Command) -> StepInfo {
     }
 }
 
-/// The next command, validated against the loop's state (no Step before Setup, no second
-/// Setup, no Checkpoint before Setup).
+/// A decoded command.
 enum Next {
     Setup(Box<Command>),
     Step(StepInfo),
@@ -334,118 +497,19 @@ enum Next {
     Stop,
 }
 
-fn next(p: &mut Participant, st: &Loop) -> Result<Next, LoopError> {
+fn next(p: &mut Participant) -> Result<Next, LoopError> {
     let c = p.next_command()?;
-    let ready = st.setup.is_some();
-    let protocol = |m: &str| LoopError::Solver(SolverError::new(FailCode::Protocol, m));
     Ok(match CommandKind::from_u32(c.kind) {
-        Some(CommandKind::Setup) if ready => return Err(protocol("second Setup")),
         Some(CommandKind::Setup) => Next::Setup(Box::new(c)),
-        Some(CommandKind::Step) if !ready => return Err(protocol("Step before Setup")),
         Some(CommandKind::Step) => Next::Step(step_info(&c)),
-        Some(CommandKind::Checkpoint) if !ready => return Err(protocol("Checkpoint before Setup")),
         Some(CommandKind::Checkpoint) => Next::Checkpoint(c.step, PathBuf::from(c.path())),
         Some(CommandKind::Stop) => Next::Stop,
         // next_command() has already refused unknown kinds.
-        None => return Err(protocol("unknown command")),
+        None => {
+            return Err(LoopError::Solver(SolverError::new(
+                FailCode::Protocol,
+                "unknown command",
+            )));
+        }
     })
-}
-
-fn fem_loop(
-    p: &mut Participant,
-    link: &mut FemLink,
-    solver: &mut dyn FemSolver,
-    st: &mut Loop,
-) -> Result<(), LoopError> {
-    loop {
-        let (command, t0) = timed_next(p, st)?;
-        match command {
-            Next::Setup(c) => {
-                let info = setup_info(p, &c)?;
-                st.step = info.first_step;
-                let setup = solver.setup(&info)?;
-                link.publish_interface(&setup.nodes, &setup.triangles)?;
-                link.publish_kinematics(info.first_step, info.start_time, |o| {
-                    solver.kinematics(o)
-                })?;
-                p.ready(setup.critical_dt, &setup.monitor_names)?;
-                st.setup = Some(info);
-            }
-            Next::Step(s) => {
-                st.step = s.step;
-                let (scheme, first) = st
-                    .setup
-                    .as_ref()
-                    .map_or((Scheme::Serial, 0), |i| (i.scheme, i.first_step));
-                // Serial: forces of DEM step n. Parallel (Jacobi): forces of DEM step n-1, none
-                // at the first step of the run (the held load is kept).
-                let forces = match scheme {
-                    Scheme::Serial => Some(link.receive_forces(s.step)?),
-                    Scheme::Parallel if s.step > first => Some(link.receive_forces(s.step - 1)?),
-                    Scheme::Parallel => None,
-                };
-                let t1 = Instant::now();
-                solver.step(&s, forces.as_ref().map(|f| f.data()))?;
-                let t2 = Instant::now();
-                drop(forces);
-                // The solver writes the kinematics straight into shared memory.
-                link.publish_kinematics(s.step + 1, s.time + s.dt, |o| solver.kinematics(o))?;
-                p.done(s.step, &solver.monitors())?;
-                st.timing.add(t0, t1, t2);
-            }
-            Next::Checkpoint(step, dir) => {
-                solver.checkpoint(step, &dir)?;
-                p.done(step, &[])?;
-            }
-            Next::Stop => {
-                st.timing.log(p.role());
-                solver.finish()?;
-                p.stopped(st.step)?;
-                return Ok(());
-            }
-        }
-    }
-}
-
-fn dem_loop(
-    p: &mut Participant,
-    link: &mut DemLink,
-    solver: &mut dyn DemSolver,
-    st: &mut Loop,
-) -> Result<(), LoopError> {
-    loop {
-        let (command, t0) = timed_next(p, st)?;
-        match command {
-            Next::Setup(c) => {
-                let info = setup_info(p, &c)?;
-                st.step = info.first_step;
-                let interface = link.receive_interface()?;
-                let setup = solver.setup(&info, &interface)?;
-                p.ready(setup.critical_dt, &setup.monitor_names)?;
-                st.setup = Some(info);
-            }
-            Next::Step(s) => {
-                st.step = s.step;
-                let (t1, t2) = {
-                    let kin = link.receive_kinematics(s.step)?;
-                    let t1 = Instant::now();
-                    solver.step(&s, kin.data())?;
-                    (t1, Instant::now())
-                };
-                link.publish_forces(s.step, s.time, |o| solver.forces(o))?;
-                p.done(s.step, &solver.monitors())?;
-                st.timing.add(t0, t1, t2);
-            }
-            Next::Checkpoint(step, dir) => {
-                solver.checkpoint(step, &dir)?;
-                p.done(step, &[])?;
-            }
-            Next::Stop => {
-                st.timing.log(p.role());
-                solver.finish()?;
-                p.stopped(st.step)?;
-                return Ok(());
-            }
-        }
-    }
 }

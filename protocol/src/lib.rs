@@ -6,7 +6,8 @@
 //! - [`participant`]: a solver's side: connect, announce, wait for commands, report.
 //! - [`data`]: the per-step arrays between the solvers (interface, forces, kinematics).
 //! - [`driver`]: the whole participant loop for a FEM or a DEM solver behind a trait.
-//! - [`threads`]: the solvers' rayon pools and the optional placement of a run's threads.
+//! - [`scheme`]: which step's data each side uses, and the order of the grants.
+//! - [`timestep`]: choose dt, refuse above a critical step, steps from a duration.
 //! - [`cli`]: the participant command line (`--run --role --config --out`, `--check`).
 //! - [`coordinator`]: the orchestrator's side: create services, broadcast commands, gather
 //!   statuses, watch peers.
@@ -19,8 +20,12 @@ pub mod data;
 pub mod driver;
 pub mod names;
 pub mod participant;
-pub mod threads;
+pub mod scheme;
 pub mod types;
+
+/// The time-step rules (crate `cosim-timestep`): choose dt, refuse above a critical step, steps
+/// from a duration.
+pub use cosim_timestep as timestep;
 
 mod error;
 mod transport;

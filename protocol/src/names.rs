@@ -87,20 +87,9 @@ impl std::fmt::Display for RunId {
     }
 }
 
-/// The run tag of a run id: [`fnv1a`] of its bytes.
+/// The run tag of a run id: [`cosim_util::hash::fnv1a`] of its bytes.
 pub fn run_tag(run: &str) -> u64 {
-    fnv1a(run.as_bytes())
-}
-
-/// FNV-1a, 64 bit: offset basis 0xcbf29ce484222325, prime 0x100000001b3. Stable across builds and platforms
-/// (also used as a cache key of content, e.g. the DEM's deposited beds).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
+    cosim_util::hash::fnv1a(run.as_bytes())
 }
 
 #[cfg(test)]

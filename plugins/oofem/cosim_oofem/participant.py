@@ -160,12 +160,8 @@ class FemParticipant:
         if abs(self.solver.oofem_dt - c.dt) > 1e-12 * c.dt:
             raise FailureReport(FailCode.SOLVER,
                                 f"OOFEM chose the time step {self.solver.oofem_dt!r} s instead of {c.dt!r} s")
-        if self.scheme == wire.SERIAL:
-            forces = self.ports.receive_forces(n)
-        elif n > self.first_step:
-            forces = self.ports.receive_forces(n - 1)
-        else:
-            forces = None  # parallel, first step of a fresh run: zero coupling load
+        source = wire.fem_forces_step(self.scheme, n, self.first_step)
+        forces = None if source is None else self.ports.receive_forces(source)
         try:
             self.solver.advance(forces, n, c.time)
         except SolverError as e:

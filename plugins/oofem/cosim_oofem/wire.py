@@ -24,6 +24,19 @@ HELLO, READY, DONE, FAILED, STOPPED = 1, 2, 3, 4, 5
 ROLE_DEM, ROLE_FEM = 1, 2
 # Schemes
 SERIAL, PARALLEL = 0, 1
+
+
+def fem_forces_step(scheme, step, first_step):
+    """The step whose DEM forces the FEM applies in its step `step`, or None to keep the held load.
+
+    The scheme rule of PROTOCOL.md §4, as protocol/src/scheme.rs::fem_forces_step: serial uses the
+    forces of DEM step n; parallel those of step n - 1, none at the run's first step.
+    """
+    if scheme == SERIAL:
+        return step
+    return step - 1 if step > first_step else None
+
+
 # Step flags
 FLAG_OUTPUT = 1
 

@@ -1,0 +1,65 @@
+//! The coupling schemes' rules (PROTOCOL.md §4): which data of which step each side uses, and in
+//! which order the orchestrator grants a step. The participant loop ([`crate::driver`]) and the
+//! orchestrator's stepping follow these functions; the Python participants mirror them
+//! (`plugins/oofem/cosim_oofem/participant.py`).
+//!
+//! Time levels: the FEM's kinematics tagged k are x_k, v_k at t_k (published at Setup for the
+//! first step, then after each FEM step k - 1); the DEM's forces tagged n are those of DEM step n
+//! (t_n to t_{n+1}).
+
+use crate::Scheme;
+
+/// The step whose DEM forces the FEM applies in its step `step` (from t_n to t_{n+1}), or `None`
+/// when it keeps the load it holds.
+///
+/// Serial (Gauss–Seidel): the DEM has already taken step n, so its forces of step n. Parallel
+/// (Jacobi): both step at once, so the forces of DEM step n - 1; none at the run's first step
+/// (`first_step`, 0 or the resumed step), where the restored or initial load is kept.
+pub fn fem_forces_step(scheme: Scheme, step: u64, first_step: u64) -> Option<u64> {
+    match scheme {
+        Scheme::Serial => Some(step),
+        Scheme::Parallel if step > first_step => Some(step - 1),
+        Scheme::Parallel => None,
+    }
+}
+
+/// The time level of the FEM kinematics the DEM uses in its step `step`: x_n, v_n, in both
+/// schemes (in the parallel scheme the FEM published them at the end of its step n - 1, before
+/// both were granted step n).
+pub fn dem_kinematics_step(step: u64) -> u64 {
+    step
+}
+
+/// Whether the orchestrator grants a step to the DEM and the FEM one after the other (serial:
+/// DEM first, its Done before the FEM's Step), or to both at once (parallel).
+pub fn grants_in_turn(scheme: Scheme) -> bool {
+    matches!(scheme, Scheme::Serial)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn serial_uses_this_steps_forces() {
+        assert_eq!(fem_forces_step(Scheme::Serial, 0, 0), Some(0));
+        assert_eq!(fem_forces_step(Scheme::Serial, 7, 5), Some(7));
+        assert!(grants_in_turn(Scheme::Serial));
+    }
+
+    #[test]
+    fn parallel_lags_by_one_and_keeps_the_load_at_the_first_step() {
+        assert_eq!(fem_forces_step(Scheme::Parallel, 0, 0), None);
+        assert_eq!(fem_forces_step(Scheme::Parallel, 1, 0), Some(0));
+        // A resumed run at step 5 keeps the restored load at its first step.
+        assert_eq!(fem_forces_step(Scheme::Parallel, 5, 5), None);
+        assert_eq!(fem_forces_step(Scheme::Parallel, 6, 5), Some(5));
+        assert!(!grants_in_turn(Scheme::Parallel));
+    }
+
+    #[test]
+    fn the_dem_uses_the_kinematics_of_its_own_step() {
+        assert_eq!(dem_kinematics_step(0), 0);
+        assert_eq!(dem_kinematics_step(42), 42);
+    }
+}
