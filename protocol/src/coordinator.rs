@@ -3,27 +3,23 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::identifiers::UniqueNodeId;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
-
-use crate::transport::{self, DataService, EventService, IpcNode, Mode, PubSub};
+use crate::transport::{
+    self, DataService, EventService, Listener, MessageReader, MessageService, MessageWriter, Mode,
+    Node, Notifier, PeerId,
+};
 use crate::{Command, Error, Kinematics, Role, RunId, Status, StatusKind, Triangle, Vec3};
 
 /// How often a waiting orchestrator checks its participants' liveness.
 pub const WATCH_SLICE: Duration = Duration::from_millis(100);
 
 struct Port {
-    control: Publisher<ipc::Service, Command, ()>,
-    notifier: Notifier<ipc::Service>,
-    status: Subscriber<ipc::Service, Status, ()>,
+    control: MessageWriter<Command>,
+    notifier: Notifier,
+    status: MessageReader<Status>,
     /// The participant's node, learnt from its status publisher once it exists.
-    node: Option<UniqueNodeId>,
-    status_service: PubSub<Status>,
-    _control_service: PubSub<Command>,
+    node: Option<PeerId>,
+    status_service: MessageService<Status>,
+    _control_service: MessageService<Command>,
     _control_event: EventService,
 }
 
@@ -33,7 +29,7 @@ pub enum WaitError {
     /// No status within the timeout, while the participant is still alive (a hang).
     #[error("{role} sent no status within {waited:?}")]
     Timeout { role: Role, waited: Duration },
-    /// The participant is gone: the watch callback's reason, or its iceoryx2 node died.
+    /// The participant is gone: the watch callback's reason, or its transport node died.
     #[error("{role} died: {reason}")]
     Died { role: Role, reason: String },
     #[error(transparent)]
@@ -50,9 +46,9 @@ pub struct Received {
 /// The orchestrator's end of a run.
 pub struct Coordinator {
     run: RunId,
-    node: IpcNode,
+    node: Node,
     ports: [Port; 2],
-    listener: Listener<ipc::Service>,
+    listener: Listener,
     _status_event: EventService,
     _data: (
         DataService<Vec3>,
@@ -65,33 +61,27 @@ pub struct Coordinator {
 impl Coordinator {
     /// Creates all services of `run`. Fails if any already exists (a run id must be fresh).
     pub fn create(run: &RunId) -> Result<Coordinator, Error> {
-        let node = transport::create_node(&format!("orchestrator-{run}"))?;
+        let node = Node::create(&format!("orchestrator-{run}"))?;
         // Clean up what crashed participants of earlier runs left behind.
-        let _ = node.try_cleanup_dead_nodes();
-        let status_event = transport::event_service(&node, &run.status_event(), Mode::Create)?;
+        let _ = node.cleanup_dead_nodes();
+        let status_event = node.event_service(&run.status_event(), Mode::Create)?;
         let listener = status_event
-            .listener_builder()
-            .create()
-            .map_err(|e| Error::ipc("creating status listener", e))?;
+            .listener()
+            .map_err(|e| e.context("creating status listener"))?;
         let port = |role: Role| -> Result<Port, Error> {
-            let control_service =
-                transport::control_service(&node, &run.control(role), Mode::Create)?;
-            let control_event = transport::event_service(&node, &run.control(role), Mode::Create)?;
-            let status_service = transport::status_service(&node, &run.status(role), Mode::Create)?;
+            let control_service = node.control_service(&run.control(role), Mode::Create)?;
+            let control_event = node.event_service(&run.control(role), Mode::Create)?;
+            let status_service = node.status_service(&run.status(role), Mode::Create)?;
             Ok(Port {
                 control: control_service
-                    .publisher_builder()
-                    .max_loaned_samples(1)
-                    .create()
-                    .map_err(|e| Error::ipc("creating control publisher", e))?,
+                    .writer()
+                    .map_err(|e| e.context("creating control publisher"))?,
                 notifier: control_event
-                    .notifier_builder()
-                    .create()
-                    .map_err(|e| Error::ipc("creating control notifier", e))?,
+                    .notifier()
+                    .map_err(|e| e.context("creating control notifier"))?,
                 status: status_service
-                    .subscriber_builder()
-                    .create()
-                    .map_err(|e| Error::ipc("creating status subscriber", e))?,
+                    .reader()
+                    .map_err(|e| e.context("creating status subscriber"))?,
                 node: None,
                 status_service,
                 _control_service: control_service,
@@ -100,10 +90,10 @@ impl Coordinator {
         };
         let ports = [port(Role::Dem)?, port(Role::Fem)?];
         let data = (
-            transport::data_service(&node, &run.interface_nodes(), Mode::Create)?,
-            transport::data_service(&node, &run.interface_triangles(), Mode::Create)?,
-            transport::data_service(&node, &run.forces(), Mode::Create)?,
-            transport::data_service(&node, &run.kinematics(), Mode::Create)?,
+            node.data_service(&run.interface_nodes(), Mode::Create)?,
+            node.data_service(&run.interface_triangles(), Mode::Create)?,
+            node.data_service(&run.forces(), Mode::Create)?,
+            node.data_service(&run.kinematics(), Mode::Create)?,
         );
         Ok(Coordinator {
             run: run.clone(),
@@ -125,17 +115,17 @@ impl Coordinator {
         cmd.run_tag = self.run.tag();
         let p = &self.ports[role.index()];
         p.control
-            .send_copy(cmd)
-            .map_err(|e| Error::ipc(format!("sending command to {role}"), e))?;
+            .send(cmd)
+            .map_err(|e| e.context(format!("sending command to {role}")))?;
         p.notifier
             .notify()
-            .map_err(|e| Error::ipc(format!("notifying {role}"), e))?;
+            .map_err(|e| e.context(format!("notifying {role}")))?;
         Ok(())
     }
 
     /// Waits until each role in `roles` has sent one status, or any of them sends `Failed`
     /// (returned at once). Every [`WATCH_SLICE`] without news, `watch(role)` is asked whether the
-    /// participant is gone (e.g. its process exited; `Some(reason)`), and its iceoryx2 node state
+    /// participant is gone (e.g. its process exited; `Some(reason)`), and its transport node state
     /// is checked. `timeout` bounds the whole wait.
     pub fn wait(
         &mut self,
@@ -151,12 +141,11 @@ impl Coordinator {
                 if got.iter().any(|r| r.role == role) {
                     continue;
                 }
-                if let Some(s) = self.ports[role.index()]
+                if let Some(status) = self.ports[role.index()]
                     .status
                     .receive()
-                    .map_err(|e| Error::ipc(format!("receiving status of {role}"), e))?
+                    .map_err(|e| e.context(format!("receiving status of {role}")))?
                 {
-                    let status = *s.payload();
                     if status.role != role as u32 {
                         return Err(Error::Protocol(format!(
                             "status on the {role} topic claims role code {}",
@@ -188,7 +177,9 @@ impl Coordinator {
                     waited: start.elapsed(),
                 });
             }
-            transport::wait_event(&self.listener, left.min(WATCH_SLICE), "waiting for status")?;
+            self.listener
+                .wait(left.min(WATCH_SLICE))
+                .map_err(|e| e.context("waiting for status"))?;
             if last_watch.elapsed() >= WATCH_SLICE {
                 last_watch = Instant::now();
                 for &role in roles {
@@ -211,17 +202,14 @@ impl Coordinator {
         }
         let p = &mut self.ports[role.index()];
         if p.node.is_none() {
-            p.status_service.dynamic_config().list_publishers(|d| {
-                p.node = Some(d.node_id);
-                CallbackProgression::Stop
-            });
+            p.node = p.status_service.publisher_peer();
         }
-        if let Some(id) = &p.node
-            && !transport::node_alive(&self.node, id)
+        if let Some(peer) = p.node
+            && !self.node.is_alive(peer)
         {
             return Err(WaitError::Died {
                 role,
-                reason: "its iceoryx2 node is dead".into(),
+                reason: transport::DEAD_PEER.into(),
             });
         }
         Ok(())
@@ -229,58 +217,24 @@ impl Coordinator {
 
     /// Removes the resources of dead nodes (crashed participants) from shared memory.
     pub fn cleanup_dead_nodes(&self) {
-        let s = self.node.try_cleanup_dead_nodes();
-        if s.cleanups > 0 || s.failed_cleanups > 0 {
+        let (cleanups, failed) = self.node.cleanup_dead_nodes();
+        if cleanups > 0 || failed > 0 {
             tracing::debug!(
-                cleanups = s.cleanups,
-                failed = s.failed_cleanups,
-                "cleaned up dead iceoryx2 nodes"
+                cleanups,
+                failed,
+                "cleaned up dead {} nodes",
+                transport::NAME
             );
         }
     }
 }
 
-/// Names of all iceoryx2 services that exist for `run` (for leak checks after a run).
+/// Names of all transport services that exist for `run` (for leak checks after a run).
 pub fn services_of_run(run: &RunId) -> Result<Vec<String>, Error> {
-    transport::init_logging();
-    let prefix = run.prefix();
-    let mut names = Vec::new();
-    ipc::Service::list(Config::global_config(), |s| {
-        let n = s.static_details.name().to_string();
-        if n.starts_with(&prefix) {
-            names.push(n);
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| Error::ipc("listing services", e))?;
-    Ok(names)
+    transport::services_with_prefix(&run.prefix()).map_err(|e| e.context("listing services"))
 }
 
-/// Process ids of all iceoryx2 nodes (alive or dead) whose name contains `run`.
+/// Process ids of all transport nodes (alive: `true`, or dead) whose name contains `run`.
 pub fn nodes_of_run(run: &RunId) -> Result<Vec<(u32, bool)>, Error> {
-    use iceoryx2::node::NodeView;
-    transport::init_logging();
-    let mut out = Vec::new();
-    IpcNode::list(Config::global_config(), |state| {
-        match &state {
-            NodeState::Alive(v) => {
-                if let Some(d) = v.details()
-                    && d.name().as_str().contains(run.as_str())
-                {
-                    out.push((d.process_id().value() as u32, true));
-                }
-            }
-            NodeState::Dead(v) => {
-                if let Some(d) = v.details()
-                    && d.name().as_str().contains(run.as_str())
-                {
-                    out.push((d.process_id().value() as u32, false));
-                }
-            }
-            _ => {}
-        }
-        CallbackProgression::Continue
-    })
-    .map_err(|e| Error::ipc("listing nodes", e))?;
-    Ok(out)
+    transport::nodes_named(run.as_str()).map_err(|e| e.context("listing nodes"))
 }

@@ -2,64 +2,48 @@
 //! the forces (dem -> fem) and the kinematics (fem -> dem). Each side gets one link type,
 //! [`FemLink`] or [`DemLink`], that owns its ports and checks every received header.
 
-use std::fmt::Debug;
-
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
-use iceoryx2::sample::Sample;
-
 use crate::participant::Participant;
-use crate::transport::{self, DataService, Mode};
+use crate::transport::{ArrayReader, ArraySample, ArrayWriter, DataService, Mode, Payload};
 use crate::{DataHeader, Error, Kinematics, Role, Triangle, Vec3};
 
-/// Plain-old-data element types of the array topics: `#[repr(C)]` aggregates of `f64`/`u32`
-/// for which every bit pattern is a valid value.
-///
-/// # Safety
-/// Implement only for such types.
-pub unsafe trait Pod: ZeroCopySend + Debug + Copy + 'static {
+/// Element types of the array topics (wire types the transport carries), with the check that
+/// their floating-point components are finite.
+pub trait Pod: Payload {
     /// The first non-finite floating-point component of a slice, as (element index, value).
     fn first_non_finite(s: &[Self]) -> Option<(usize, f64)>;
 }
 
-/// Index and value of the first non-finite f64 of elements of `n` f64s each. A branch-free
-/// integer pass first (a value is NaN or infinite iff its 11 exponent bits are all set; integer
-/// sums vectorise, a floating-point fold would not), the search only if that finds one.
-fn first_non_finite_f64<const N: usize>(flat: &[[f64; N]]) -> Option<(usize, f64)> {
+/// Index and value of the first non-finite f64 of `values`, the components of elements of
+/// `per_element` f64s each, as (element index, value). A branch-free integer pass first (a value
+/// is NaN or infinite iff its 11 exponent bits are all set; integer sums vectorise, a
+/// floating-point fold would not), the search only if that finds one.
+fn first_non_finite_f64(values: &[f64], per_element: usize) -> Option<(usize, f64)> {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
-    let bad = flat
+    let bad = values
         .iter()
-        .flatten()
         .fold(0u64, |n, v| n + ((v.to_bits() & EXP) == EXP) as u64);
     if bad == 0 {
         return None;
     }
-    flat.iter()
-        .enumerate()
-        .find_map(|(i, e)| e.iter().copied().find(|v| !v.is_finite()).map(|v| (i, v)))
+    values
+        .iter()
+        .position(|v| !v.is_finite())
+        .map(|i| (i / per_element, values[i]))
 }
 
-// SAFETY: [f64; 3], every bit pattern valid.
-unsafe impl Pod for Vec3 {
+impl Pod for Vec3 {
     fn first_non_finite(s: &[Self]) -> Option<(usize, f64)> {
-        // SAFETY: Vec3 is repr(C) { [f64; 3] }: same layout as [f64; 3].
-        let flat = unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<[f64; 3]>(), s.len()) };
-        first_non_finite_f64(flat)
+        first_non_finite_f64(Vec3::as_arrays(s).as_flattened(), 3)
     }
 }
 
-// SAFETY: two [f64; 3], every bit pattern valid.
-unsafe impl Pod for Kinematics {
+impl Pod for Kinematics {
     fn first_non_finite(s: &[Self]) -> Option<(usize, f64)> {
-        // SAFETY: Kinematics is repr(C) { [f64; 3], [f64; 3] }: same layout as [f64; 6].
-        let flat = unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<[f64; 6]>(), s.len()) };
-        first_non_finite_f64(flat)
+        first_non_finite_f64(Kinematics::as_pairs(s).as_flattened().as_flattened(), 6)
     }
 }
 
-// SAFETY: [u32; 3], every bit pattern valid.
-unsafe impl Pod for Triangle {
+impl Pod for Triangle {
     fn first_non_finite(_: &[Self]) -> Option<(usize, f64)> {
         None
     }
@@ -70,7 +54,7 @@ pub struct ArrayPublisher<T: Pod> {
     topic: &'static str,
     run_tag: u64,
     capacity: usize,
-    publisher: Publisher<ipc::Service, [T], DataHeader>,
+    writer: ArrayWriter<T>,
 }
 
 impl<T: Pod> ArrayPublisher<T> {
@@ -80,19 +64,14 @@ impl<T: Pod> ArrayPublisher<T> {
         service: &DataService<T>,
         capacity: usize,
     ) -> Result<Self, Error> {
-        let publisher = service
-            .publisher_builder()
-            .initial_max_slice_len(capacity.max(1))
-            .max_loaned_samples(1)
-            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
-            .set_backpressure_handler(transport::backpressure)
-            .create()
-            .map_err(|e| Error::ipc(format!("creating {topic} publisher"), e))?;
+        let writer = service
+            .writer(capacity)
+            .map_err(|e| e.context(format!("creating {topic} publisher")))?;
         Ok(ArrayPublisher {
             topic,
             run_tag,
             capacity,
-            publisher,
+            writer,
         })
     }
 
@@ -113,56 +92,46 @@ impl<T: Pod> ArrayPublisher<T> {
             });
         }
         let mut sample = self
-            .publisher
-            .loan_slice_uninit(count)
-            .map_err(|e| Error::ipc(format!("loaning {} sample", self.topic), e))?;
-        *sample.user_header_mut() = DataHeader {
+            .writer
+            .loan(count)
+            .map_err(|e| e.context(format!("loaning {} sample", self.topic)))?;
+        *sample.header_mut() = DataHeader {
             run_tag: self.run_tag,
             step,
             time,
             count: count as u64,
         };
-        // SAFETY: T is Pod (every bit pattern is a valid value) and the chunk is mapped shared
-        // memory whose bytes are initialised (zero pages from the kernel, or an earlier sample),
-        // so viewing it as [T] is sound; no memset pass is needed, which keeps the exchange
-        // independent of the payload size.
-        let sample = unsafe {
-            let payload = sample.payload_mut();
-            fill(std::slice::from_raw_parts_mut(
-                payload.as_mut_ptr().cast::<T>(),
-                payload.len(),
-            ));
-            sample.assume_init()
-        };
+        // Written in place: the elements are the transport's memory, not a copy.
+        fill(sample.payload_mut());
         sample
             .send()
-            .map_err(|e| Error::ipc(format!("sending {} for step {step}", self.topic), e))?;
+            .map_err(|e| e.context(format!("sending {} for step {step}", self.topic)))?;
         Ok(())
     }
 }
 
 /// A received array; the payload stays in shared memory until this is dropped.
-pub struct Received<T: ZeroCopySend + Debug + 'static> {
-    sample: Sample<ipc::Service, [T], DataHeader>,
+pub struct Received<T: Pod> {
+    sample: ArraySample<T>,
 }
 
-impl<T: ZeroCopySend + Debug + 'static> Received<T> {
+impl<T: Pod> Received<T> {
     /// The elements.
     pub fn data(&self) -> &[T] {
         self.sample.payload()
     }
     /// The header.
     pub fn header(&self) -> &DataHeader {
-        self.sample.user_header()
+        self.sample.header()
     }
 }
 
 /// Subscriber of one array topic; every received sample's header is checked.
-pub struct ArraySubscriber<T: ZeroCopySend + Debug + 'static> {
+pub struct ArraySubscriber<T: Pod> {
     topic: &'static str,
     from: Role,
     run_tag: u64,
-    subscriber: Subscriber<ipc::Service, [T], DataHeader>,
+    reader: ArrayReader<T>,
 }
 
 impl<T: Pod> ArraySubscriber<T> {
@@ -172,15 +141,14 @@ impl<T: Pod> ArraySubscriber<T> {
         run_tag: u64,
         service: &DataService<T>,
     ) -> Result<Self, Error> {
-        let subscriber = service
-            .subscriber_builder()
-            .create()
-            .map_err(|e| Error::ipc(format!("creating {topic} subscriber"), e))?;
+        let reader = service
+            .reader()
+            .map_err(|e| e.context(format!("creating {topic} subscriber")))?;
         Ok(ArraySubscriber {
             topic,
             from,
             run_tag,
-            subscriber,
+            reader,
         })
     }
 
@@ -188,15 +156,15 @@ impl<T: Pod> ArraySubscriber<T> {
     /// step, another run, a wrong count, a non-finite value) is an error naming the sender.
     pub fn take(&self, step: u64) -> Result<Received<T>, Error> {
         let sample = self
-            .subscriber
+            .reader
             .receive()
-            .map_err(|e| Error::ipc(format!("receiving {}", self.topic), e))?
+            .map_err(|e| e.context(format!("receiving {}", self.topic)))?
             .ok_or(Error::Missing {
                 topic: self.topic,
                 from: self.from,
                 step,
             })?;
-        let h = *sample.user_header();
+        let h = *sample.header();
         if h.run_tag != self.run_tag {
             return Err(Error::WrongRun {
                 topic: self.topic,
@@ -257,10 +225,10 @@ impl DataServices {
         let run = p.run();
         let node = p.node();
         Ok(DataServices {
-            nodes: transport::data_service(node, &run.interface_nodes(), Mode::Open)?,
-            triangles: transport::data_service(node, &run.interface_triangles(), Mode::Open)?,
-            forces: transport::data_service(node, &run.forces(), Mode::Open)?,
-            kinematics: transport::data_service(node, &run.kinematics(), Mode::Open)?,
+            nodes: node.data_service(&run.interface_nodes(), Mode::Open)?,
+            triangles: node.data_service(&run.interface_triangles(), Mode::Open)?,
+            forces: node.data_service(&run.forces(), Mode::Open)?,
+            kinematics: node.data_service(&run.kinematics(), Mode::Open)?,
         })
     }
 }
@@ -320,9 +288,7 @@ impl FemLink {
             triangles.len(),
         )?;
         np.publish(0, 0.0, nodes.len(), |out| {
-            for (o, n) in out.iter_mut().zip(nodes) {
-                o.v = *n;
-            }
+            Vec3::as_arrays_mut(out).copy_from_slice(nodes)
         })?;
         tp.publish(0, 0.0, triangles.len(), |out| {
             for (o, t) in out.iter_mut().zip(triangles) {
@@ -410,7 +376,7 @@ impl DemLink {
     /// Takes the interface the FEM published during its setup (the orchestrator sets the FEM up
     /// first, so it is there) and sizes the forces publisher for it.
     pub fn receive_interface(&mut self) -> Result<Interface, Error> {
-        let nodes: Vec<[f64; 3]> = self.nodes.take(0)?.data().iter().map(|v| v.v).collect();
+        let nodes: Vec<[f64; 3]> = Vec3::as_arrays(self.nodes.take(0)?.data()).to_vec();
         let triangles: Vec<[u32; 3]> = self
             .triangles
             .take(0)?

@@ -69,7 +69,8 @@ impl FailCode {
 /// Errors of the transport and the handshake.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    #[error("iceoryx2: {context}: {detail}")]
+    /// The transport failed while `context`; `detail` is its own description.
+    #[error("{transport}: {context}: {detail}", transport = crate::transport::NAME)]
     Ipc { context: String, detail: String },
     #[error("invalid run id '{0}': use 1 to 64 characters from [A-Za-z0-9_-]")]
     InvalidRunId(String),
@@ -132,13 +133,6 @@ pub enum Error {
 }
 
 impl Error {
-    pub(crate) fn ipc(context: impl Into<String>, e: impl std::fmt::Debug) -> Error {
-        Error::Ipc {
-            context: context.into(),
-            detail: format!("{e:?}"),
-        }
-    }
-
     /// The `Failed` code a participant reports for this error.
     pub fn fail_code(&self) -> FailCode {
         match self {

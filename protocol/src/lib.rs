@@ -1,7 +1,7 @@
-//! The FEM–DEM coupling contract: payload types, service names, the handshake, and the iceoryx2
-//! transport for both sides.
+//! The FEM–DEM coupling contract: payload types, service names, the handshake, and the
+//! transport for both sides (iceoryx2 shared memory, behind the private `transport` module).
 //!
-//! - [`types`]: the `#[repr(C)]` payloads and headers (byte layouts in `PROTOCOL.md`).
+//! - [`wire`]: the `#[repr(C)]` payloads and headers (byte layouts in `PROTOCOL.md`).
 //! - [`names`]: run ids, run tags and the per-run service names.
 //! - [`participant`]: a solver's side: connect, announce, wait for commands, report.
 //! - [`data`]: the per-step arrays between the solvers (interface, forces, kinematics).
@@ -20,14 +20,14 @@ pub mod driver;
 pub mod names;
 pub mod participant;
 pub mod threads;
-pub mod types;
+pub mod wire;
 
 mod error;
 mod transport;
 
 pub use error::{Error, FailCode};
 pub use names::RunId;
-pub use types::*;
+pub use wire::*;
 
 /// Version of the protocol this crate implements; announced in Hello and Setup, checked at setup.
 pub const PROTOCOL_VERSION: u32 = 1;

@@ -1,17 +1,13 @@
 //! A solver's side of the handshake: connect to a run, announce itself, wait for commands and
-//! report statuses. While it waits it watches the orchestrator's iceoryx2 node, so a participant
-//! whose orchestrator died exits instead of waiting forever.
+//! report statuses. While it waits it watches the orchestrator's transport node, so a
+//! participant whose orchestrator died exits instead of waiting forever.
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::identifiers::UniqueNodeId;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
-
-use crate::transport::{self, IpcNode, Mode};
+use crate::transport::{
+    self, EventService, Listener, MessageReader, MessageService, MessageWriter, Mode, Node,
+    Notifier, PeerId,
+};
 use crate::{
     Command, CommandKind, Error, FailCode, MAX_MONITORS, PROTOCOL_VERSION, Role, RunId, Status,
     StatusKind,
@@ -46,17 +42,17 @@ impl Announce {
 pub struct Participant {
     run: RunId,
     role: Role,
-    node: IpcNode,
-    control: Subscriber<ipc::Service, Command, ()>,
-    control_listener: Listener<ipc::Service>,
-    status: Publisher<ipc::Service, Status, ()>,
-    status_notifier: Notifier<ipc::Service>,
-    orchestrator: Option<UniqueNodeId>,
+    node: Node,
+    control: MessageReader<Command>,
+    control_listener: Listener,
+    status: MessageWriter<Status>,
+    status_notifier: Notifier,
+    orchestrator: Option<PeerId>,
     _services: (
-        transport::PubSub<Command>,
-        transport::EventService,
-        transport::PubSub<Status>,
-        transport::EventService,
+        MessageService<Command>,
+        EventService,
+        MessageService<Status>,
+        EventService,
     ),
 }
 
@@ -65,33 +61,24 @@ impl Participant {
     /// data link ([`crate::data::FemLink::new`] / [`crate::data::DemLink::new`]) first, then
     /// call [`Participant::hello`], so that every subscriber exists before any peer publishes.
     pub fn connect(run: &RunId, role: Role) -> Result<Participant, Error> {
-        let node = transport::create_node(&format!("{role}-{}", run))?;
-        let control_svc = transport::control_service(&node, &run.control(role), Mode::Open)?;
-        let control_ev = transport::event_service(&node, &run.control(role), Mode::Open)?;
-        let status_svc = transport::status_service(&node, &run.status(role), Mode::Open)?;
-        let status_ev = transport::event_service(&node, &run.status_event(), Mode::Open)?;
+        let node = Node::create(&format!("{role}-{}", run))?;
+        let control_svc = node.control_service(&run.control(role), Mode::Open)?;
+        let control_ev = node.event_service(&run.control(role), Mode::Open)?;
+        let status_svc = node.status_service(&run.status(role), Mode::Open)?;
+        let status_ev = node.event_service(&run.status_event(), Mode::Open)?;
         let control = control_svc
-            .subscriber_builder()
-            .create()
-            .map_err(|e| Error::ipc("creating control subscriber", e))?;
+            .reader()
+            .map_err(|e| e.context("creating control subscriber"))?;
         let control_listener = control_ev
-            .listener_builder()
-            .create()
-            .map_err(|e| Error::ipc("creating control listener", e))?;
+            .listener()
+            .map_err(|e| e.context("creating control listener"))?;
         let status = status_svc
-            .publisher_builder()
-            .max_loaned_samples(1)
-            .create()
-            .map_err(|e| Error::ipc("creating status publisher", e))?;
+            .writer()
+            .map_err(|e| e.context("creating status publisher"))?;
         let status_notifier = status_ev
-            .notifier_builder()
-            .create()
-            .map_err(|e| Error::ipc("creating status notifier", e))?;
-        let mut orchestrator = None;
-        control_svc.dynamic_config().list_publishers(|d| {
-            orchestrator = Some(d.node_id);
-            CallbackProgression::Stop
-        });
+            .notifier()
+            .map_err(|e| e.context("creating status notifier"))?;
+        let orchestrator = control_svc.publisher_peer();
         Ok(Participant {
             run: run.clone(),
             role,
@@ -120,7 +107,7 @@ impl Participant {
         self.role
     }
 
-    pub(crate) fn node(&self) -> &IpcNode {
+    pub(crate) fn node(&self) -> &Node {
         &self.node
     }
 
@@ -179,11 +166,11 @@ impl Participant {
 
     fn send(&self, s: Status) -> Result<(), Error> {
         self.status
-            .send_copy(s)
-            .map_err(|e| Error::ipc("sending status", e))?;
+            .send(s)
+            .map_err(|e| e.context("sending status"))?;
         self.status_notifier
-            .notify_with_custom_event_id(EventId::new(self.role as usize))
-            .map_err(|e| Error::ipc("notifying status", e))?;
+            .notify_with(self.role as usize)
+            .map_err(|e| e.context("notifying status"))?;
         Ok(())
     }
 
@@ -192,12 +179,11 @@ impl Participant {
     pub fn next_command(&mut self) -> Result<Command, Error> {
         let mut last_check = Instant::now();
         loop {
-            if let Some(sample) = self
+            if let Some(c) = self
                 .control
                 .receive()
-                .map_err(|e| Error::ipc("receiving command", e))?
+                .map_err(|e| e.context("receiving command"))?
             {
-                let c = *sample.payload();
                 if CommandKind::from_u32(c.kind).is_none() {
                     return Err(Error::Protocol(format!("unknown command kind {}", c.kind)));
                 }
@@ -210,11 +196,9 @@ impl Participant {
                 }
                 return Ok(c);
             }
-            transport::wait_event(
-                &self.control_listener,
-                LIVENESS_SLICE,
-                "waiting for a command",
-            )?;
+            self.control_listener
+                .wait(LIVENESS_SLICE)
+                .map_err(|e| e.context("waiting for a command"))?;
             if last_check.elapsed() >= LIVENESS_SLICE {
                 last_check = Instant::now();
                 self.check_orchestrator()?;
@@ -224,15 +208,11 @@ impl Participant {
 
     fn check_orchestrator(&mut self) -> Result<(), Error> {
         if self.orchestrator.is_none() {
-            let svc = &self._services.0;
-            svc.dynamic_config().list_publishers(|d| {
-                self.orchestrator = Some(d.node_id);
-                CallbackProgression::Stop
-            });
+            self.orchestrator = self._services.0.publisher_peer();
         }
-        match &self.orchestrator {
-            Some(id) if transport::node_alive(&self.node, id) => Ok(()),
-            Some(_) => Err(Error::OrchestratorGone("its iceoryx2 node is dead".into())),
+        match self.orchestrator {
+            Some(peer) if self.node.is_alive(peer) => Ok(()),
+            Some(_) => Err(Error::OrchestratorGone(transport::DEAD_PEER.into())),
             None => Err(Error::OrchestratorGone("no control publisher".into())),
         }
     }

@@ -1,10 +1,12 @@
-//! Payload and header types exchanged over shared memory.
+//! The wire types: payloads and headers exchanged between the processes of a run.
 //!
-//! Every type is `#[repr(C)]` with an explicit iceoryx2 type name, so that peers written in other
-//! languages (Python ctypes, C++) match it by name, size and alignment. The byte layout of each is
-//! specified in `PROTOCOL.md`; the `layout` tests below pin sizes and field offsets to it.
+//! Every type is plain data with a fixed layout (`#[repr(C)]`, or `#[repr(transparent)]` over
+//! one array) and a [`WireType::TYPE_NAME`], so that peers written in other languages (Python
+//! ctypes, C++) match it by name, size and alignment. The byte layout of each is specified in
+//! `PROTOCOL.md`; the `layout` tests below pin sizes and field offsets to it. How the types
+//! travel is the transport's business (`transport/`), not this module's.
 
-use iceoryx2::prelude::ZeroCopySend;
+use std::fmt::Debug;
 
 /// Length of the fixed text field of a [`Status`] (bytes, UTF-8, not NUL-terminated; see `message_len`).
 pub const MESSAGE_CAPACITY: usize = 1024;
@@ -15,36 +17,71 @@ pub const NAME_CAPACITY: usize = 64;
 /// Number of scalar monitor values a [`Status`] can carry.
 pub const MAX_MONITORS: usize = 16;
 
-/// A 3-vector in the global frame (a nodal force in N, or a position in m).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[repr(C)]
-#[type_name("cosim::Vec3")]
+/// A wire type: plain data with a fixed layout that every peer shares, and the name by which
+/// peers match it (PROTOCOL.md §3).
+///
+/// # Safety
+/// Implement only for `#[repr(C)]` (or `#[repr(transparent)]`) types made of integers, floats
+/// and arrays of them: no pointers, references or handles, and every bit pattern a valid value
+/// (a receiver views shared memory written by another process as this type). `TYPE_NAME` must
+/// be the name PROTOCOL.md gives the type.
+pub unsafe trait WireType: Copy + Debug + 'static {
+    /// The language-neutral name peers match by, e.g. `"cosim::Vec3"`.
+    const TYPE_NAME: &'static str;
+}
+
+/// A 3-vector in the global frame (a nodal force in N, or a position in m). Laid out exactly as
+/// `[f64; 3]`, so slices convert both ways without copying ([`Vec3::as_arrays`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(transparent)]
 pub struct Vec3 {
     pub v: [f64; 3],
 }
 
+impl Vec3 {
+    /// The same memory seen as plain `[x, y, z]` arrays (no copy).
+    pub fn as_arrays(s: &[Vec3]) -> &[[f64; 3]] {
+        // SAFETY: Vec3 is repr(transparent) over [f64; 3]: same size, alignment and layout, so a
+        // slice of one is a valid slice of the other with the same length and lifetime.
+        unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<[f64; 3]>(), s.len()) }
+    }
+
+    /// The same memory seen as plain `[x, y, z]` arrays, writable (no copy).
+    pub fn as_arrays_mut(s: &mut [Vec3]) -> &mut [[f64; 3]] {
+        // SAFETY: as in `as_arrays`; the exclusive borrow of `s` moves to the result.
+        unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr().cast::<[f64; 3]>(), s.len()) }
+    }
+}
+
 /// Position (m) and velocity (m/s) of one interface node, global frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C)]
-#[type_name("cosim::Kinematics")]
 pub struct Kinematics {
     pub position: [f64; 3],
     pub velocity: [f64; 3],
 }
 
+impl Kinematics {
+    /// The same memory seen as `[position, velocity]` pairs of `[x, y, z]` arrays (no copy).
+    pub fn as_pairs(s: &[Kinematics]) -> &[[[f64; 3]; 2]] {
+        // SAFETY: Kinematics is repr(C) with two [f64; 3] fields: position at offset 0, velocity
+        // at 24, no padding (size 48, align 8; pinned by the layout tests), which is exactly the
+        // layout of [[f64; 3]; 2] with position first.
+        unsafe { std::slice::from_raw_parts(s.as_ptr().cast::<[[f64; 3]; 2]>(), s.len()) }
+    }
+}
+
 /// A surface triangle as three indices into the interface node list, counter-clockwise seen from
 /// outside the FEM body: `(x1 - x0) x (x2 - x0)` is the outward normal.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 #[repr(C)]
-#[type_name("cosim::Triangle")]
 pub struct Triangle {
     pub nodes: [u32; 3],
 }
 
 /// The user header of every data sample (interface, forces, kinematics).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C)]
-#[type_name("cosim::DataHeader")]
 pub struct DataHeader {
     /// [`crate::names::run_tag`] of the run id; a sample from another run is refused.
     pub run_tag: u64,
@@ -105,9 +142,8 @@ impl Scheme {
 pub const FLAG_OUTPUT: u32 = 1;
 
 /// A command from the orchestrator to one participant (topic `control`).
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy)]
 #[repr(C)]
-#[type_name("cosim::Command")]
 pub struct Command {
     /// A [`CommandKind`] code.
     pub kind: u32,
@@ -204,9 +240,8 @@ impl StatusKind {
 }
 
 /// A status report from a participant to the orchestrator (topic `status`).
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy)]
 #[repr(C)]
-#[type_name("cosim::Status")]
 pub struct Status {
     /// A [`StatusKind`] code.
     pub kind: u32,
@@ -306,6 +341,27 @@ fn copy_truncated(dst: &mut [u8], s: &str) -> u32 {
     n as u32
 }
 
+// SAFETY (all six): repr(C)/repr(transparent) aggregates of integers, floats and arrays of them,
+// every bit pattern valid; the names are those of PROTOCOL.md §3.
+unsafe impl WireType for Vec3 {
+    const TYPE_NAME: &'static str = "cosim::Vec3";
+}
+unsafe impl WireType for Kinematics {
+    const TYPE_NAME: &'static str = "cosim::Kinematics";
+}
+unsafe impl WireType for Triangle {
+    const TYPE_NAME: &'static str = "cosim::Triangle";
+}
+unsafe impl WireType for DataHeader {
+    const TYPE_NAME: &'static str = "cosim::DataHeader";
+}
+unsafe impl WireType for Command {
+    const TYPE_NAME: &'static str = "cosim::Command";
+}
+unsafe impl WireType for Status {
+    const TYPE_NAME: &'static str = "cosim::Status";
+}
+
 #[cfg(test)]
 mod layout {
     //! Pins the wire layout to the byte tables of PROTOCOL.md: a change here is a protocol change.
@@ -339,6 +395,46 @@ mod layout {
         assert_eq!(offset_of!(Status, message_len), 304);
         assert_eq!(offset_of!(Status, message), 312);
         assert_eq!(size_of::<Status>(), 312 + MESSAGE_CAPACITY);
+    }
+
+    #[test]
+    fn slice_views_share_the_layout_of_plain_arrays() {
+        assert_eq!(offset_of!(Vec3, v), 0);
+        assert_eq!(
+            (size_of::<Vec3>(), align_of::<Vec3>()),
+            (size_of::<[f64; 3]>(), align_of::<[f64; 3]>())
+        );
+        assert_eq!(offset_of!(Kinematics, position), 0);
+        assert_eq!(offset_of!(Kinematics, velocity), 24);
+        assert_eq!(
+            (size_of::<Kinematics>(), align_of::<Kinematics>()),
+            (size_of::<[[f64; 3]; 2]>(), align_of::<[[f64; 3]; 2]>())
+        );
+
+        let mut v = vec![Vec3 { v: [1.0, 2.0, 3.0] }, Vec3 { v: [4.0, 5.0, 6.0] }];
+        assert_eq!(Vec3::as_arrays(&v), &[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        Vec3::as_arrays_mut(&mut v)[1] = [7.0, 8.0, 9.0];
+        assert_eq!(v[1].v, [7.0, 8.0, 9.0]);
+        assert!(Vec3::as_arrays(&[]).is_empty());
+
+        let k = [Kinematics {
+            position: [1.0, 2.0, 3.0],
+            velocity: [-1.0, -2.0, -3.0],
+        }];
+        assert_eq!(
+            Kinematics::as_pairs(&k),
+            &[[[1.0, 2.0, 3.0], [-1.0, -2.0, -3.0]]]
+        );
+    }
+
+    #[test]
+    fn type_names_are_those_of_protocol_md() {
+        assert_eq!(Vec3::TYPE_NAME, "cosim::Vec3");
+        assert_eq!(Kinematics::TYPE_NAME, "cosim::Kinematics");
+        assert_eq!(Triangle::TYPE_NAME, "cosim::Triangle");
+        assert_eq!(DataHeader::TYPE_NAME, "cosim::DataHeader");
+        assert_eq!(Command::TYPE_NAME, "cosim::Command");
+        assert_eq!(Status::TYPE_NAME, "cosim::Status");
     }
 
     #[test]
