@@ -3,21 +3,18 @@
 //!
 //! - [`wire`]: the `#[repr(C)]` payloads and headers (byte layouts in `PROTOCOL.md`).
 //! - [`names`]: run ids, run tags and the per-run service names.
-//! - [`participant`]: a solver's side: connect, announce, wait for commands, report.
-//! - [`data`]: the per-step arrays between the solvers (interface, forces, kinematics).
-//! - [`driver`]: the whole participant loop for a FEM or a DEM solver behind a trait.
+//! - [`FailCode`], [`Error`]: the failure codes of a Failed status and the protocol's errors.
 //! - [`scheme`]: which step's data each side uses, and the order of the grants.
 //! - [`timestep`]: choose dt, refuse above a critical step, steps from a duration.
-//! - [`cli`]: the participant command line (`--run --role --config --out`, `--check`).
+//! - [`participant`]: a solver's side: connection, data links, the one participant loop for
+//!   both roles, the participant command line.
 //! - [`coordinator`]: the orchestrator's side: create services, broadcast commands, gather
 //!   statuses, watch peers.
+//! - `transport` (private): the only module that names the shared-memory transport.
 //!
 //! `PROTOCOL.md` beside this crate is the language-neutral specification.
 
-pub mod cli;
 pub mod coordinator;
-pub mod data;
-pub mod driver;
 pub mod names;
 pub mod participant;
 pub mod scheme;

@@ -1,5 +1,5 @@
 //! The coupling schemes' rules (PROTOCOL.md §4): which data of which step each side uses, and in
-//! which order the orchestrator grants a step. The participant loop ([`crate::driver`]) and the
+//! which order the orchestrator grants a step. The participant loop ([`crate::participant::driver`]) and the
 //! orchestrator's stepping follow these functions; the Python participants mirror them
 //! (`plugins/oofem/cosim_oofem/participant.py`).
 //!

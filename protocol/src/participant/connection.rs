@@ -58,7 +58,7 @@ pub struct Participant {
 
 impl Participant {
     /// Opens the run's control and status services for `role`. Does not announce yet: create the
-    /// data link ([`crate::data::FemLink::new`] / [`crate::data::DemLink::new`]) first, then
+    /// data link ([`crate::participant::links::FemLink::new`] / [`crate::participant::links::DemLink::new`]) first, then
     /// call [`Participant::hello`], so that every subscriber exists before any peer publishes.
     pub fn connect(run: &RunId, role: Role) -> Result<Participant, Error> {
         let node = Node::create(&format!("{role}-{}", run))?;

@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use crate::data::{DemLink, FemLink, Interface};
-use crate::participant::{Announce, Participant};
+use crate::participant::links::{DemLink, FemLink, Interface};
+use crate::participant::connection::{Announce, Participant};
 use crate::scheme;
 use crate::{
     Command, CommandKind, Error, FLAG_OUTPUT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId,

@@ -2,7 +2,7 @@
 //! the forces (dem -> fem) and the kinematics (fem -> dem). Each side gets one link type,
 //! [`FemLink`] or [`DemLink`], that owns its ports and checks every received header.
 
-use crate::participant::Participant;
+use crate::participant::connection::Participant;
 use crate::transport::{ArrayReader, ArraySample, ArrayWriter, DataService, Mode, Payload};
 use crate::{DataHeader, Error, Kinematics, Role, Triangle, Vec3};
 
