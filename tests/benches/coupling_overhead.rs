@@ -14,7 +14,7 @@
 //! - `coupled/parallel`: both at once (the FEM with the forces of the step before); compare with
 //!   max(dem, fem).
 //! - `coupled/serial_placed`, `coupled/parallel_placed`: the same with the threads placed
-//!   (`[simulation] pin_threads = true`, `protocol::threads`): this thread and the participants'
+//!   (`[simulation] pin_threads = true`, `cosim_util::threads`): this thread and the participants'
 //!   loop threads on one core, their other workers on the other.
 //!
 //! Every variant first lays the sleeper on the bed: it starts 0.5 mm above the settled bed and
@@ -123,7 +123,7 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
     model.interface_kinematics(&mut positions, &mut velocities);
     let dem_file = dem::config::read_scenario(scenario).expect("dem scenario");
     let dem_cfg = dem_file.dem.expect("[dem]");
-    let pool = protocol::threads::worker_pool(None, None).expect("pool");
+    let pool = cosim_util::threads::worker_pool(None, None).expect("pool");
     let (mut scene, _) = pool
         .install(|| dem_cfg.build_settled(scenario.parent().unwrap()))
         .expect("bed");
@@ -143,12 +143,12 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
     };
     let text = std::fs::read_to_string(scenario).expect("scenario");
     let cache = cache_dir();
-    let placement = protocol::threads::Placement::of_current_thread().expect("placement");
-    let all_cpus = protocol::threads::allowed_cpus().expect("affinity");
+    let placement = cosim_util::threads::Placement::of_current_thread().expect("placement");
+    let all_cpus = cosim_util::threads::allowed_cpus().expect("affinity");
     let mut sessions = VARIANTS.map(|(name, scheme, placed)| {
         let mut env = vec![("COSIM_CACHE_DIR", cache.as_path())];
         if placed {
-            env.push((protocol::threads::PIN_ENV, Path::new("1")));
+            env.push((cosim_util::threads::PIN_ENV, Path::new("1")));
         }
         let s = Session::start_with(
             &format!("overhead-{group}-{name}"),
@@ -172,14 +172,14 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
     // This thread plays the orchestrator: placed with the participants when they are placed.
     let coupled = |(s, placed): &mut (Session, bool), steps: u64| {
         if *placed {
-            protocol::threads::pin_current_thread(&[placement.protocol]).expect("pin");
+            cosim_util::threads::pin_current_thread(&[placement.protocol]).expect("pin");
         }
         let t = Instant::now();
         for _ in 0..steps {
             s.round(dt);
         }
         let t = t.elapsed();
-        protocol::threads::pin_current_thread(&all_cpus).expect("unpin");
+        cosim_util::threads::pin_current_thread(&all_cpus).expect("unpin");
         t
     };
     in_process(&mut pair, lay);

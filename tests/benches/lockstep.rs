@@ -47,7 +47,7 @@ fn round(c: &mut Criterion) {
 }
 
 fn exchange(c: &mut Criterion) {
-    use protocol::data::{DemLink, FemLink};
+    use protocol::participant::links::{DemLink, FemLink};
     use protocol::participant::Participant;
     let mut g = c.benchmark_group("exchange");
     for nodes in [1usize, 10_000, 100_000] {

@@ -27,12 +27,13 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::Parser;
 use e2e_tests::{monotonic_ns, reference_node, test_force, test_kinematics};
-use protocol::cli::{Mode, ParticipantArgs};
-use protocol::driver::{
-    self, DemSetup, DemSolver, FemSetup, FemSolver, SetupInfo, SolverError, StepInfo,
-};
+use protocol::participant::cli::{Mode, ParticipantArgs};
 use protocol::participant::Announce;
-use protocol::{FailCode, Kinematics, Role, RunId, Scheme, Vec3};
+use protocol::participant::driver::{
+    self, DemRunning, DemSetup, DemSolver, FemRunning, FemSetup, FemSolver, Running, SetupInfo,
+    SolverError, StepInfo,
+};
+use protocol::{FailCode, Role, RunId, Scheme};
 
 #[derive(Parser)]
 struct Args {
@@ -116,6 +117,7 @@ fn real_main() -> anyhow::Result<()> {
     }
     let log = std::fs::File::create(out.join("order.log"))?;
     let mut t = Test {
+        role,
         table,
         log,
         out,
@@ -130,8 +132,8 @@ fn real_main() -> anyhow::Result<()> {
         Role::Dem if t.table.wrong_tag_at.is_some() => {
             return dem_with_wrong_tag(&run, &announce, &mut t);
         }
-        Role::Dem => driver::run_dem(&run, &announce, &mut t),
-        Role::Fem => driver::run_fem(&run, &announce, &mut t),
+        Role::Dem => driver::run_dem(&run, &announce, &mut Unset(Some(t))),
+        Role::Fem => driver::run_fem(&run, &announce, &mut Unset(Some(t))),
     };
     r.map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -143,7 +145,7 @@ fn dem_with_wrong_tag(run: &RunId, announce: &Announce, t: &mut Test) -> anyhow:
     use protocol::participant::Participant;
     use protocol::{CommandKind, FLAG_OUTPUT};
     let mut p = Participant::connect(run, Role::Dem)?;
-    let mut link = protocol::data::DemLink::new(&p)?;
+    let mut link = protocol::participant::links::DemLink::new(&p)?;
     p.hello(announce)?;
     loop {
         let c = p.next_command()?;
@@ -182,7 +184,19 @@ fn dem_with_wrong_tag(run: &RunId, announce: &Announce, t: &mut Test) -> anyhow:
     }
 }
 
+/// The participant before Setup; Setup hands its [`Test`] over as the running solver.
+struct Unset(Option<Test>);
+
+impl Unset {
+    fn take(&mut self) -> Result<Test, SolverError> {
+        self.0
+            .take()
+            .ok_or_else(|| SolverError::new(FailCode::Protocol, "second Setup"))
+    }
+}
+
 struct Test {
+    role: Role,
     table: Table,
     log: std::fs::File,
     out: PathBuf,
@@ -289,27 +303,51 @@ impl Test {
     }
 }
 
-impl FemSolver for Test {
-    fn setup(&mut self, info: &SetupInfo) -> Result<FemSetup, SolverError> {
-        self.nodes = self.table.nodes.unwrap_or(10);
-        self.step = info.first_step;
-        self.scheme = info.scheme;
-        self.first = info.first_step;
-        self.level = info.first_step;
-        self.restore(info, "fem")?;
-        let nodes: Vec<[f64; 3]> = (0..self.nodes).map(reference_node).collect();
-        let triangles = (0..self.nodes.saturating_sub(2))
-            .map(|i| [i as u32, i as u32 + 1, i as u32 + 2])
-            .collect();
-        Ok(FemSetup {
-            nodes,
-            triangles,
-            critical_dt: self.table.critical_dt.unwrap_or(f64::INFINITY),
-            monitor_names: vec!["checksum".into(), "step".into()],
-        })
+impl Running for Test {
+    fn monitors(&self) -> Vec<f64> {
+        match self.role {
+            Role::Fem => vec![self.checksum, self.step as f64],
+            Role::Dem => vec![self.checksum],
+        }
     }
 
-    fn kinematics(&self, out: &mut [Kinematics]) {
+    fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
+        self.checkpoint_file(dir, self.role.as_str(), step)
+    }
+
+    fn finish(&mut self) -> Result<(), SolverError> {
+        std::fs::write(self.out.join("finished"), "ok")
+            .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
+    }
+}
+
+impl FemSolver for Unset {
+    type Running = Test;
+
+    fn setup(&mut self, info: &SetupInfo) -> Result<(FemSetup, Test), SolverError> {
+        let mut t = self.take()?;
+        t.nodes = t.table.nodes.unwrap_or(10);
+        t.step = info.first_step;
+        t.scheme = info.scheme;
+        t.first = info.first_step;
+        t.level = info.first_step;
+        t.restore(info, "fem")?;
+        let nodes: Vec<[f64; 3]> = (0..t.nodes).map(reference_node).collect();
+        let triangles = (0..t.nodes.saturating_sub(2))
+            .map(|i| [i as u32, i as u32 + 1, i as u32 + 2])
+            .collect();
+        let setup = FemSetup {
+            nodes,
+            triangles,
+            critical_dt: t.table.critical_dt.unwrap_or(f64::INFINITY),
+            monitor_names: vec!["checksum".into(), "step".into()],
+        };
+        Ok((setup, t))
+    }
+}
+
+impl FemRunning for Test {
+    fn kinematics(&self, out: &mut [[[f64; 3]; 2]]) {
         // After step n the FEM is at time level n + 1 (at setup: first).
         let k = self.level;
         if !self.verify() {
@@ -317,15 +355,14 @@ impl FemSolver for Test {
         }
         for (i, o) in out.iter_mut().enumerate() {
             let (x, v) = test_kinematics(k, i);
-            o.position = x;
-            o.velocity = v;
+            *o = [x, v];
         }
         if self.poison() {
-            out[0].position[0] = f64::NAN;
+            out[0][0][0] = f64::NAN;
         }
     }
 
-    fn step(&mut self, s: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError> {
+    fn step(&mut self, s: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError> {
         self.begin(s)?;
         let expect_from = match self.scheme {
             Scheme::Serial => Some(s.step),
@@ -337,10 +374,10 @@ impl FemSolver for Test {
             (Some(f), Some(n)) => {
                 for (i, v) in f.iter().enumerate() {
                     let want = test_force(n, i);
-                    if v.v != want {
-                        return Err(Self::mismatch("forces", s.step, i, v.v, want));
+                    if *v != want {
+                        return Err(Self::mismatch("forces", s.step, i, v, want));
                     }
-                    self.checksum += v.v[0] + v.v[1] + v.v[2];
+                    self.checksum += v[0] + v[1] + v[2];
                 }
             }
             (None, None) => {}
@@ -360,31 +397,21 @@ impl FemSolver for Test {
         self.end(s);
         Ok(())
     }
-
-    fn monitors(&self) -> Vec<f64> {
-        vec![self.checksum, self.step as f64]
-    }
-
-    fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
-        self.checkpoint_file(dir, "fem", step)
-    }
-
-    fn finish(&mut self) -> Result<(), SolverError> {
-        std::fs::write(self.out.join("finished"), "ok")
-            .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
-    }
 }
 
-impl DemSolver for Test {
+impl DemSolver for Unset {
+    type Running = Test;
+
     fn setup(
         &mut self,
         info: &SetupInfo,
-        interface: &protocol::data::Interface,
-    ) -> Result<DemSetup, SolverError> {
-        self.nodes = interface.nodes.len();
-        self.step = info.first_step;
-        self.restore(info, "dem")?;
-        let pattern = self.verify() && self.table.constant_force.is_none();
+        interface: &protocol::participant::Interface,
+    ) -> Result<(DemSetup, Test), SolverError> {
+        let mut t = self.take()?;
+        t.nodes = interface.nodes.len();
+        t.step = info.first_step;
+        t.restore(info, "dem")?;
+        let pattern = t.verify() && t.table.constant_force.is_none();
         for (i, n) in interface
             .nodes
             .iter()
@@ -392,7 +419,7 @@ impl DemSolver for Test {
             .take(if pattern { usize::MAX } else { 0 })
         {
             if *n != reference_node(i) {
-                return Err(Self::mismatch("interface", 0, i, n, reference_node(i)));
+                return Err(Test::mismatch("interface", 0, i, n, reference_node(i)));
             }
         }
         let ok_tris = interface
@@ -400,25 +427,28 @@ impl DemSolver for Test {
             .iter()
             .enumerate()
             .all(|(i, t)| *t == [i as u32, i as u32 + 1, i as u32 + 2]);
-        if pattern && (!ok_tris || interface.triangles.len() != self.nodes.saturating_sub(2)) {
+        if pattern && (!ok_tris || interface.triangles.len() != t.nodes.saturating_sub(2)) {
             return Err(SolverError::new(
                 FailCode::Setup,
                 "interface triangles differ from the test pattern",
             ));
         }
-        Ok(DemSetup {
-            critical_dt: self.table.critical_dt.unwrap_or(f64::INFINITY),
+        let setup = DemSetup {
+            critical_dt: t.table.critical_dt.unwrap_or(f64::INFINITY),
             monitor_names: vec!["checksum".into()],
-        })
+        };
+        Ok((setup, t))
     }
+}
 
-    fn step(&mut self, s: &StepInfo, kinematics: &[Kinematics]) -> Result<(), SolverError> {
+impl DemRunning for Test {
+    fn step(&mut self, s: &StepInfo, kinematics: &[[[f64; 3]; 2]]) -> Result<(), SolverError> {
         self.begin(s)?;
         if self.table.constant_force.is_some() {
             // A load source for a real FEM: record what it does, check nothing but the protocol's checks.
             let mut line = format!("{},{}", s.step, s.time);
-            for k in kinematics {
-                for v in k.position.iter().chain(&k.velocity) {
+            for [x, v] in kinematics {
+                for v in x.iter().chain(v) {
                     line.push_str(&format!(",{v:?}"));
                 }
             }
@@ -438,14 +468,8 @@ impl DemSolver for Test {
             .take(if self.verify() { usize::MAX } else { 0 })
         {
             let (x, v) = test_kinematics(s.step, i);
-            if k.position != x || k.velocity != v {
-                return Err(Self::mismatch(
-                    "kinematics",
-                    s.step,
-                    i,
-                    (k.position, k.velocity),
-                    (x, v),
-                ));
+            if k[0] != x || k[1] != v {
+                return Err(Self::mismatch("kinematics", s.step, i, (k[0], k[1]), (x, v)));
             }
             self.checksum += x[0] + v[2];
         }
@@ -453,36 +477,24 @@ impl DemSolver for Test {
         Ok(())
     }
 
-    fn forces(&self, out: &mut [Vec3]) {
+    fn forces(&self, out: &mut [[f64; 3]]) -> Result<(), SolverError> {
         if let Some(f) = self.table.constant_force {
             let s = match self.table.ramp_steps {
                 Some(r) if r > 0 => (self.step as f64 / r as f64).min(1.0),
                 _ => 1.0,
             };
-            out.iter_mut().for_each(|o| o.v = f.map(|c| c * s));
-            return;
+            out.iter_mut().for_each(|o| *o = f.map(|c| c * s));
+            return Ok(());
         }
         if !self.verify() {
-            return;
+            return Ok(());
         }
         for (i, o) in out.iter_mut().enumerate() {
-            o.v = test_force(self.step, i);
+            *o = test_force(self.step, i);
         }
         if self.poison() {
-            out[0].v[1] = f64::NAN;
+            out[0][1] = f64::NAN;
         }
-    }
-
-    fn monitors(&self) -> Vec<f64> {
-        vec![self.checksum]
-    }
-
-    fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
-        self.checkpoint_file(dir, "dem", step)
-    }
-
-    fn finish(&mut self) -> Result<(), SolverError> {
-        std::fs::write(self.out.join("finished"), "ok")
-            .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
+        Ok(())
     }
 }
