@@ -64,6 +64,49 @@ fn default_safety() -> f64 {
     0.9
 }
 
+impl FemConfig {
+    /// Checks every value that needs no mesh: material, damping, safety factor, gravity, initial
+    /// velocity, the components and time functions of the fixed dofs and the time functions of
+    /// the loads. Set and surface names are checked against the mesh when the model is built.
+    pub fn validate(&self) -> Result<()> {
+        self.material.validate("fem.material")?;
+        if !(self.damping >= 0.0 && self.damping.is_finite()) {
+            return Err(FemError::Config(format!(
+                "fem.damping must be >= 0 1/s, got {}",
+                self.damping
+            )));
+        }
+        if !(self.safety > 0.0 && self.safety <= 1.0) {
+            return Err(FemError::Config(format!(
+                "fem.safety must lie in (0, 1], got {}",
+                self.safety
+            )));
+        }
+        for (key, v) in [
+            ("fem.gravity", self.gravity),
+            ("fem.initial_velocity", self.initial_velocity),
+        ] {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(FemError::Config(format!("{key} must be finite, got {v:?}")));
+            }
+        }
+        for (k, f) in self.fixed.iter().enumerate() {
+            let key = format!("fem.fixed[{k}]");
+            f.function.validate(&format!("{key}.function"))?;
+            f.component_indices(&key)?;
+        }
+        for (k, l) in self.nodal_loads.iter().enumerate() {
+            l.function
+                .validate(&format!("fem.nodal_loads[{k}].function"))?;
+        }
+        for (k, s) in self.surface_loads.iter().enumerate() {
+            s.function
+                .validate(&format!("fem.surface_loads[{k}].function"))?;
+        }
+        Ok(())
+    }
+}
+
 /// Mesh source, `kind = "gmsh" | "box" | "sleeper"`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
@@ -122,6 +165,25 @@ pub struct FixedConfig {
     /// Time function multiplying `value`; default constant 1.
     #[serde(default)]
     pub function: TimeFunction,
+}
+
+impl FixedConfig {
+    /// The fixed components as indices 0 (x), 1 (y), 2 (z), in the order written; `key` names
+    /// this entry in the error (e.g. `fem.fixed[0]`).
+    pub fn component_indices(&self, key: &str) -> Result<Vec<usize>> {
+        self.components
+            .chars()
+            .map(|ch| match ch {
+                'x' | 'X' => Ok(0),
+                'y' | 'Y' => Ok(1),
+                'z' | 'Z' => Ok(2),
+                _ => Err(FemError::Config(format!(
+                    "{key}.components: '{}' is not a combination of x, y, z",
+                    self.components
+                ))),
+            })
+            .collect()
+    }
 }
 
 fn xyz() -> String {

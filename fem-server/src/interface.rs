@@ -1,4 +1,8 @@
 //! Coupling interface: outward boundary triangles of the mesh and the interface-node map.
+//!
+//! A pure selection, mesh + `[fem.interface]` -> [`Interface`]: the coupling adapter computes it
+//! on the model's mesh and hands its nodes to the model as a nodal-load set
+//! ([`crate::model::NodalLoads`]); the model itself knows nothing of the interface.
 
 use std::collections::HashSet;
 
@@ -21,7 +25,9 @@ pub struct Interface {
 }
 
 impl Interface {
-    /// Selects the boundary faces named by `cfg` (all of them by default).
+    /// Selects the boundary faces named by `cfg` (all of them by default). Give the model's mesh
+    /// ([`crate::Model::mesh`], elements in solver order): the triangles come in the order of
+    /// its boundary faces.
     pub fn new(mesh: &Mesh, cfg: &InterfaceConfig) -> Result<Self> {
         let boundary = mesh.boundary_faces();
         let mut faces: Vec<[u32; 3]> = if cfg.surfaces.is_empty() {

@@ -2,11 +2,13 @@
 //! mass-proportional damping), the sleeper side of the FEM–DEM co-simulation.
 //!
 //! Modules:
-//! - [`mesh`]: mesh type, Gmsh reader (ASCII 2.2/4.1, binary 4.1), box mesher, sleeper generator;
+//! - [`mesh`]: mesh type, Gmsh reader (ASCII 2.2/4.1, binary 4.1) and writers (ASCII 2.2/4.1), box
+//!   mesher, sleeper generator;
 //! - [`element`]: precomputed shape gradients and element kernels (linear, St. Venant–Kirchhoff);
 //! - [`assemble`]: race-free, deterministic parallel internal-force assembly;
-//! - [`model`]: the time integrator, loads, boundary conditions, monitors, checkpoints;
-//! - [`interface`]: the coupling surface;
+//! - [`model`]: the time integrator, loads, boundary conditions, monitors, checkpoints; forces
+//!   from outside (a coupling partner's) enter as [`model::NodalLoads`];
+//! - [`interface`]: the selection of the coupling surface (mesh + config -> [`Interface`]);
 //! - [`config`], [`timefn`], [`material`]: inputs;
 //! - [`output`]: VTU/PVD/CSV writing; [`standalone`]: the `fem-server solve` run loop;
 //! - [`server`]: the coupling participant (adapter to `protocol::driver::FemSolver`).
@@ -34,4 +36,4 @@ pub use error::{FemError, Result};
 pub use interface::Interface;
 pub use material::Material;
 pub use mesh::Mesh;
-pub use model::Model;
+pub use model::{Model, NodalLoads};

@@ -106,18 +106,20 @@ fn real_main() -> anyhow::Result<()> {
             let scenario = fem::Scenario::load(&config)?;
             let mesh = fem::model::source_mesh(scenario.fem()?, &scenario.base_dir)
                 .with_context(|| format!("{}", config.display()))?;
-            fem::mesh::gmsh_write::write_msh22(&mesh, &out)?;
+            fem::mesh::gmsh::write_msh22(&mesh, &out)?;
         }
         Command::Info { config } => {
             let scenario = fem::Scenario::load(&config)?;
-            let model = fem::Model::from_config(scenario.fem()?, &scenario.base_dir)?;
+            let cfg = scenario.fem()?;
+            let model = fem::Model::from_config(cfg, &scenario.base_dir)?;
+            let interface = fem::Interface::new(model.mesh(), &cfg.interface)?;
             let info = serde_json::json!({
                 "nodes": model.mesh().n_nodes(),
                 "tets": model.mesh().n_tets(),
                 "volume_m3": model.mesh().volume(),
                 "mass_kg": model.total_mass(),
-                "interface_nodes": model.interface().len(),
-                "interface_triangles": model.interface().triangles.len(),
+                "interface_nodes": interface.len(),
+                "interface_triangles": interface.triangles.len(),
                 "critical_dt_s": model.critical_dt(),
                 "stability_limit_s": model.stability_limit_raw(),
                 "min_height_m": model.min_height(),
@@ -140,13 +142,15 @@ fn participant(args: &protocol::cli::ParticipantArgs) -> anyhow::Result<()> {
     match args.mode(protocol::Role::Fem).map_err(anyhow::Error::msg)? {
         Mode::Check { config } => {
             let scenario = fem::Scenario::load(&config)?;
-            let model = fem::Model::from_config(scenario.fem()?, &scenario.base_dir)?;
+            let cfg = scenario.fem()?;
+            let model = fem::Model::from_config(cfg, &scenario.base_dir)?;
+            let interface = fem::Interface::new(model.mesh(), &cfg.interface)?;
             eprintln!(
                 "{}: [fem] ok: {} nodes, {} tets, {} interface nodes, critical dt {:e} s",
                 config.display(),
                 model.mesh().n_nodes(),
                 model.mesh().n_tets(),
-                model.interface().len(),
+                interface.len(),
                 model.critical_dt()
             );
             Ok(())

@@ -12,7 +12,8 @@ use protocol::{FailCode, Kinematics, MAX_MONITORS, Vec3};
 
 use crate::config::Scenario;
 use crate::error::FemError;
-use crate::model::Model;
+use crate::interface::Interface;
+use crate::model::{Model, NodalLoads};
 use crate::output::OutputWriter;
 
 /// File name of the FEM's part of a coupled checkpoint.
@@ -26,7 +27,8 @@ pub struct FemParticipant {
     writer: Option<OutputWriter>,
     positions: Vec<[f64; 3]>,
     velocities: Vec<[f64; 3]>,
-    forces: Vec<[f64; 3]>,
+    /// The coupling forces on the interface nodes, handed to the model as its nodal loads.
+    loads: NodalLoads,
     /// The nodes of each displacement monitor's set (None: no such set, the monitor is NaN).
     monitor_nodes: Vec<Option<Vec<u32>>>,
 }
@@ -54,7 +56,7 @@ impl FemParticipant {
             writer: None,
             positions: Vec::new(),
             velocities: Vec::new(),
-            forces: Vec::new(),
+            loads: NodalLoads::default(),
             monitor_nodes: Vec::new(),
         }
     }
@@ -71,6 +73,11 @@ impl FemSolver for FemParticipant {
         let scenario = Scenario::load(&self.config).map_err(setup_error)?;
         let cfg = scenario.fem().map_err(setup_error)?.clone();
         let mut model = Model::from_config(&cfg, &scenario.base_dir).map_err(setup_error)?;
+        // The coupling surface, on the model's mesh (elements in solver order); its nodes carry
+        // the coupling forces as the model's nodal loads (zero until the first forces arrive).
+        let iface = Interface::new(model.mesh(), &cfg.interface).map_err(setup_error)?;
+        self.loads = NodalLoads::zero(iface.nodes.clone());
+        model.set_nodal_loads(&self.loads).map_err(setup_error)?;
         if let Some(dir) = &info.restore_from {
             let path = dir.join(CHECKPOINT_FILE);
             let bytes = protocol::driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
@@ -96,18 +103,16 @@ impl FemSolver for FemParticipant {
             writer.write_fields(&model).map_err(setup_error)?;
             writer.write_history(&mut model).map_err(setup_error)?;
         }
-        let iface = model.interface();
         let n = iface.len();
         let setup = FemSetup {
-            nodes: iface.coords.clone(),
-            triangles: iface.triangles.clone(),
+            nodes: iface.coords,
+            triangles: iface.triangles,
             critical_dt: model.critical_dt(),
             monitor_names: monitor_names(&cfg.output),
         };
         self.positions = vec![[0.0; 3]; n];
         self.velocities = vec![[0.0; 3]; n];
-        self.forces = vec![[0.0; 3]; n];
-        model.interface_kinematics(&mut self.positions, &mut self.velocities);
+        model.node_kinematics(&self.loads.nodes, &mut self.positions, &mut self.velocities);
         self.monitor_nodes = cfg
             .output
             .displacement
@@ -134,12 +139,12 @@ impl FemSolver for FemParticipant {
 
     fn step(&mut self, s: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError> {
         if let Some(f) = forces {
-            for (d, v) in self.forces.iter_mut().zip(f) {
+            for (d, v) in self.loads.forces.iter_mut().zip(f) {
                 *d = v.v;
             }
-            let forces = std::mem::take(&mut self.forces);
-            let r = self.model()?.set_coupling_forces(&forces);
-            self.forces = forces;
+            let loads = std::mem::take(&mut self.loads);
+            let r = self.model()?.set_nodal_loads(&loads);
+            self.loads = loads;
             r.map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
         }
         let model = self
@@ -150,7 +155,7 @@ impl FemSolver for FemParticipant {
         model.check_finite().map_err(|e| {
             SolverError::new(FailCode::NonFinite, format!("{e} (dt = {:e} s)", s.dt))
         })?;
-        model.interface_kinematics(&mut self.positions, &mut self.velocities);
+        model.node_kinematics(&self.loads.nodes, &mut self.positions, &mut self.velocities);
         let (Some(model), Some(writer)) = (self.model.as_mut(), self.writer.as_mut()) else {
             return Err(SolverError::new(FailCode::Protocol, "Step before Setup"));
         };

@@ -4,6 +4,7 @@
 mod common;
 
 use common::with_threads;
+use fem::{Interface, NodalLoads};
 
 const SLEEPER: &str = r#"
 [fem]
@@ -41,10 +42,33 @@ fn forces(n: u64, count: usize) -> Vec<[f64; 3]> {
         .collect()
 }
 
+/// The default coupling interface of the model's mesh, its nodes set as the model's nodal loads
+/// (zero forces), as the participant adapter does.
+fn couple(model: &mut fem::Model) -> Interface {
+    let itf = Interface::new(model.mesh(), &Default::default()).expect("interface");
+    model
+        .set_nodal_loads(&NodalLoads::zero(itf.nodes.clone()))
+        .expect("nodes");
+    itf
+}
+
+/// The forces `f` on the interface nodes.
+fn on(itf: &Interface, f: &[[f64; 3]]) -> NodalLoads {
+    NodalLoads {
+        nodes: itf.nodes.clone(),
+        forces: f.to_vec(),
+    }
+}
+
 fn run(model: &mut fem::Model, from: u64, to: u64, dt: f64) {
-    let n = model.interface().len();
+    let nodes = model.nodal_loads().nodes.clone();
+    let n = nodes.len();
     for k in from..to {
-        model.set_coupling_forces(&forces(k, n)).expect("count");
+        let loads = NodalLoads {
+            nodes: nodes.clone(),
+            forces: forces(k, n),
+        };
+        model.set_nodal_loads(&loads).expect("count");
         model.step(dt);
     }
 }
@@ -58,13 +82,16 @@ fn checkpoint_restart_is_bit_identical() {
     for threads in [1, 2] {
         with_threads(threads, || {
             let mut a = common::model(SLEEPER);
+            couple(&mut a);
             let dt = a.critical_dt();
             run(&mut a, 0, 120, dt);
             let mut b = common::model(SLEEPER);
+            couple(&mut b);
             run(&mut b, 0, 60, dt);
             let bytes = b.save_state();
             drop(b);
             let mut c = common::model(SLEEPER);
+            couple(&mut c);
             c.restore_state(&bytes).expect("restore");
             run(&mut c, 60, 120, dt);
             assert_eq!(a.steps(), c.steps());
@@ -85,7 +112,10 @@ fn checkpoint_restart_is_bit_identical() {
         });
     }
     let mut other = common::model(&SLEEPER.replace("size = 0.04", "size = 0.08"));
-    let bytes = common::model(SLEEPER).save_state();
+    couple(&mut other);
+    let mut coupled = common::model(SLEEPER);
+    couple(&mut coupled);
+    let bytes = coupled.save_state();
     let err = other
         .restore_state(&bytes)
         .expect_err("other mesh")
@@ -109,6 +139,7 @@ fn threads_are_deterministic() {
     let go = |threads| {
         with_threads(threads, || {
             let mut m = common::model(SLEEPER);
+            couple(&mut m);
             assert!(m.mesh().n_tets() >= 2 * fem::assemble::MIN_ELEMENTS_PER_THREAD);
             let dt = m.critical_dt();
             run(&mut m, 0, 200, dt);
@@ -146,7 +177,7 @@ fn threads_are_deterministic() {
 #[test]
 fn interface_and_monitors() {
     let mut m = common::model(SLEEPER);
-    let itf = m.interface().clone();
+    let itf = couple(&mut m);
     let vol = common::enclosed_volume(&itf.coords, &itf.triangles);
     assert!((vol - m.mesh().volume()).abs() < 1e-12 * vol);
     for (k, &n) in itf.nodes.iter().enumerate() {
@@ -156,7 +187,7 @@ fn interface_and_monitors() {
     let cfg =
         common::fem_config(&(SLEEPER.to_string() + "[fem.interface]\nsurfaces = [\"base\"]\n"));
     let base = fem::Model::from_config(&cfg, std::path::Path::new(".")).expect("model");
-    let bi = base.interface();
+    let bi = &Interface::new(base.mesh(), &cfg.interface).expect("interface");
     assert_eq!(bi.triangles.len(), base.mesh().surfaces["base"].len());
     for t in &bi.triangles {
         let p = t.map(|i| bi.coords[i as usize]);
@@ -171,14 +202,14 @@ fn interface_and_monitors() {
     // Coupling forces add to the total external load.
     let before = m.total_external_load();
     let f = vec![[1.0, 2.0, 3.0]; itf.len()];
-    m.set_coupling_forces(&f).expect("count");
+    m.set_nodal_loads(&on(&itf, &f)).expect("count");
     let after = m.total_external_load();
     let n = itf.len() as f64;
     for (c, w) in [1.0, 2.0, 3.0].iter().enumerate() {
         assert!((after[c] - before[c] - w * n).abs() < 1e-9 * (1.0 + before[c].abs()));
     }
-    assert!(m.set_coupling_forces(&f[1..]).is_err());
-    m.set_coupling_forces(&vec![[0.0; 3]; itf.len()])
+    assert!(m.set_nodal_loads(&on(&itf, &f[1..])).is_err());
+    m.set_nodal_loads(&on(&itf, &vec![[0.0; 3]; itf.len()]))
         .expect("count");
     let dt = m.critical_dt();
     for _ in 0..20 {
@@ -186,7 +217,7 @@ fn interface_and_monitors() {
     }
     let mut pos = vec![[0.0; 3]; itf.len()];
     let mut vel = vec![[0.0; 3]; itf.len()];
-    m.interface_kinematics(&mut pos, &mut vel);
+    m.node_kinematics(&itf.nodes, &mut pos, &mut vel);
     for (k, &nd) in itf.nodes.iter().enumerate() {
         let (x, u) = (m.mesh().nodes[nd as usize], m.displacements()[nd as usize]);
         assert_eq!(pos[k], [x[0] + u[0], x[1] + u[1], x[2] + u[2]]);
@@ -199,7 +230,7 @@ fn interface_and_monitors() {
     m.check_finite().expect("finite so far");
     let mut f = vec![[0.0; 3]; itf.len()];
     f[3][1] = f64::NAN;
-    m.set_coupling_forces(&f).expect("count");
+    m.set_nodal_loads(&on(&itf, &f)).expect("count");
     m.step(dt);
     let err = m
         .check_finite()

@@ -146,7 +146,7 @@ fn half_sleeper_is_the_half_with_a_centre_plane() {
 #[test]
 fn gmsh_export_round_trips() {
     let m = sleeper::sleeper_mesh(0.08, true).expect("half sleeper");
-    let back = fem::mesh::gmsh::parse_msh(&fem::mesh::gmsh_write::msh22_text(&m)).expect("parse");
+    let back = fem::mesh::gmsh::parse_msh(&fem::mesh::gmsh::msh22_text(&m)).expect("parse");
     assert_eq!(back.nodes, m.nodes);
     assert_eq!(back.tets, m.tets);
     for (name, tris) in &m.surfaces {
@@ -349,4 +349,32 @@ fn real_gmsh_files_22_and_41() {
         .expect_err("truncated binary")
         .to_string();
     assert!(err.contains("cut.msh") && err.contains("byte"), "{err}");
+}
+
+/// Checks: a generated mesh written as Gmsh 4.1 ASCII and read back by our reader is the same
+/// mesh (nodes bit for bit, tetrahedra, every surface and node set), for the box and the half
+/// sleeper, and with a node set that has no surface (written as a point group).
+#[test]
+fn gmsh41_export_round_trips() {
+    let mut boxm = boxmesh::box_mesh([0.0, -1.0, 2.0], [2.0, 0.5, 3.0], [4, 3, 2]).expect("box");
+    boxm.node_sets.insert("corner".into(), vec![0, 5]);
+    for m in [
+        boxm,
+        sleeper::sleeper_mesh(0.08, true).expect("half sleeper"),
+    ] {
+        let back = gmsh::parse_msh(&gmsh::msh41_text(&m)).expect("parse");
+        assert_eq!(back.nodes, m.nodes);
+        assert_eq!(back.tets, m.tets);
+        assert_eq!(back.surfaces.len(), m.surfaces.len());
+        for (name, tris) in &m.surfaces {
+            assert_eq!(&back.surfaces[name], tris, "surface {name}");
+        }
+        for (name, set) in &m.node_sets {
+            assert_eq!(&back.node_sets[name], set, "set {name}");
+        }
+        // The two writers describe the same mesh.
+        let b22 = gmsh::parse_msh(&gmsh::msh22_text(&m)).expect("parse 2.2");
+        assert_eq!(b22.node_sets, back.node_sets);
+        assert_eq!(b22.surfaces, back.surfaces);
+    }
 }

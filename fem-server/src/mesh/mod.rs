@@ -5,8 +5,6 @@
 
 pub mod boxmesh;
 pub mod gmsh;
-mod gmsh_binary;
-pub mod gmsh_write;
 pub mod hexsplit;
 pub mod sleeper;
 

@@ -7,8 +7,8 @@
 
 use std::collections::HashMap;
 
-use super::Mesh;
-use super::gmsh::{PResult, RawElement, build_mesh, check_count};
+use super::raw::{PResult, RawElement, build_mesh, check_count};
+use crate::mesh::Mesh;
 
 struct Bin<'a> {
     b: &'a [u8],
