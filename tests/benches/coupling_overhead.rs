@@ -82,7 +82,8 @@ fn overhead(c: &mut Criterion) {
 struct InProcess {
     scene: dem::Scene,
     model: fem::Model,
-    forces: Vec<[f64; 3]>,
+    /// The coupling forces on the interface nodes, the model's nodal loads.
+    loads: fem::NodalLoads,
     positions: Vec<[f64; 3]>,
     velocities: Vec<[f64; 3]>,
 }
@@ -94,16 +95,14 @@ impl InProcess {
         self.scene.step(dt);
         let dem = t.elapsed();
         self.scene
-            .fem_nodal_forces(&mut self.forces)
+            .fem_nodal_forces(&mut self.loads.forces)
             .expect("forces");
-        self.model
-            .set_coupling_forces(&self.forces)
-            .expect("forces");
+        self.model.set_nodal_loads(&self.loads).expect("forces");
         let t = Instant::now();
         self.model.step(dt);
         let fem = t.elapsed();
         self.model
-            .interface_kinematics(&mut self.positions, &mut self.velocities);
+            .node_kinematics(&self.loads.nodes, &mut self.positions, &mut self.velocities);
         self.scene
             .set_fem_kinematics(&self.positions, &self.velocities)
             .expect("kinematics");
@@ -116,11 +115,14 @@ impl InProcess {
 fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
     // In-process solvers on the same problem, placed as the DEM participant places them.
     let fem_sc = fem::Scenario::load(scenario).expect("fem scenario");
-    let model =
-        fem::Model::from_config(fem_sc.fem().expect("[fem]"), &fem_sc.base_dir).expect("model");
-    let n = model.interface().len();
+    let fem_cfg = fem_sc.fem().expect("[fem]");
+    let mut model = fem::Model::from_config(fem_cfg, &fem_sc.base_dir).expect("model");
+    let interface = fem::Interface::new(model.mesh(), &fem_cfg.interface).expect("interface");
+    let loads = fem::NodalLoads::zero(interface.nodes.clone());
+    model.set_nodal_loads(&loads).expect("interface nodes");
+    let n = interface.len();
     let (mut positions, mut velocities) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
-    model.interface_kinematics(&mut positions, &mut velocities);
+    model.node_kinematics(&interface.nodes, &mut positions, &mut velocities);
     let dem_file = dem::config::read_scenario(scenario).expect("dem scenario");
     let dem_cfg = dem_file.dem.expect("[dem]");
     let pool = cosim_util::threads::worker_pool(None, None).expect("pool");
@@ -130,14 +132,14 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
     let gap = dem_cfg.deposition.as_ref().and_then(|d| d.gap).unwrap();
     dem::deposition::place_under(&mut scene, &positions, gap).expect("place");
     scene
-        .set_fem_surface(&positions, &model.interface().triangles)
+        .set_fem_surface(&positions, &interface.triangles)
         .expect("fem surface");
     let dt = coupled_dt(&scene, &model);
     let lay = (LAY_TIME / dt).ceil() as u64;
     let mut pair = InProcess {
         scene,
         model,
-        forces: vec![[0.0; 3]; n],
+        loads,
         positions,
         velocities,
     };

@@ -27,7 +27,7 @@ def surface_load(nodes, boundary, tris, traction, pressure, function):
     """The Rust FEM's lumping of ``traction - pressure n`` (Pa) over triangles: each triangle, in
     the orientation of the boundary face with its nodes (outward; as given if it is no boundary
     face), gives (traction area - pressure area n) / 3 to each vertex, n its unit normal
-    (fem-server/src/model.rs, surface_load; same operations in the same order)."""
+    (fem-server/src/model/loads.rs, surface_load; same operations in the same order)."""
     oriented = {tuple(sorted(f)): f for f in boundary.tolist()}
     faces = np.array([oriented.get(tuple(sorted(t)), t) for t in tris.tolist()], dtype=np.int64).reshape(-1, 3)
     P = nodes[faces]
