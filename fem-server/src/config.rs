@@ -255,8 +255,12 @@ pub struct RunConfig {
     pub steps: Option<u64>,
     /// Simulated time (s); the step count is `ceil(duration / dt)`.
     pub duration: Option<f64>,
-    /// Time step (s); default the model's critical step (safety factor applied). A dt above the critical step is refused.
+    /// Time step (s); default `dt_safety` × the model's critical step (its own safety factor
+    /// applied). A dt above the critical step is refused.
     pub dt: Option<f64>,
+    /// Multiplier of the critical step when `dt` is absent, in (0, 1]; default 1.
+    #[serde(default = "one_f64")]
+    pub dt_safety: f64,
     /// Steps between VTU outputs; default 0 = first and last step only.
     #[serde(default)]
     pub output_interval: u64,
@@ -272,6 +276,10 @@ pub struct RunConfig {
 
 fn one_u64() -> u64 {
     1
+}
+
+fn one_f64() -> f64 {
+    1.0
 }
 
 /// A whole scenario file: `[fem]` and `[run]` are ours, the other tables are kept opaque.

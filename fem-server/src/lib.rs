@@ -10,8 +10,10 @@
 //!   from outside (a coupling partner's) enter as [`model::NodalLoads`];
 //! - [`interface`]: the selection of the coupling surface (mesh + config -> [`Interface`]);
 //! - [`config`], [`timefn`], [`material`]: inputs;
-//! - [`output`]: VTU/PVD/CSV writing; [`standalone`]: the `fem-server solve` run loop;
-//! - [`server`]: the coupling participant (adapter to `protocol::driver::FemSolver`).
+//! - [`output`]: VTU/PVD/CSV writing; [`standalone`]: the `fem-server solve` run loop.
+//!
+//! The library is physics only: it knows nothing of the coupling protocol. The `fem-server`
+//! binary (`fem-server/bin/`) adapts it to the protocol as a participant.
 
 // Index loops mirror the tensor notation of the kernels (sigma_ij, f_a,i).
 #![allow(clippy::needless_range_loop)]
@@ -27,7 +29,6 @@ pub mod material;
 pub mod mesh;
 pub mod model;
 pub mod output;
-pub mod server;
 pub mod standalone;
 pub mod timefn;
 

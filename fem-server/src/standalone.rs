@@ -27,23 +27,16 @@ pub struct RunSummary {
     pub checkpoint: Option<PathBuf>,
 }
 
-/// Step size and step count of a run.
-/// `check` is [`Model::check_dt`] of the model.
-pub fn plan(
-    run: &RunConfig,
-    critical_dt: f64,
-    check: impl Fn(f64) -> Result<()>,
-) -> Result<(f64, u64)> {
-    let dt = match run.dt {
-        Some(dt) => {
-            check(dt).map_err(|e| FemError::Config(format!("run.dt: {e}")))?;
-            dt
-        }
-        None => critical_dt,
-    };
+/// Step size and step count of a run, by the shared time-step rules ([`cosim_timestep`]): a
+/// given `dt` is refused above the model's critical step; without one, dt = `dt_safety` × the
+/// critical step (which already holds the mesh's own safety factor, hence the default 1).
+pub fn plan(run: &RunConfig, model: &Model) -> Result<(f64, u64)> {
+    let dt = model
+        .choose_dt(run.dt, run.dt_safety)
+        .map_err(|e| FemError::Config(format!("run.dt: {e}")))?;
     let steps = match (run.steps, run.duration) {
         (Some(n), None) => n,
-        (None, Some(d)) if d > 0.0 => (d / dt - 1e-9).ceil() as u64,
+        (None, Some(d)) if d > 0.0 => cosim_timestep::steps_in(d, dt),
         (None, Some(d)) => {
             return Err(FemError::Config(format!(
                 "run.duration must be > 0 s, got {d}"
@@ -74,7 +67,7 @@ pub fn run(
     let body = || -> Result<RunSummary> {
         let fem = scenario.fem()?;
         let mut model = Model::from_config(fem, &scenario.base_dir)?;
-        let (dt, total) = plan(&run, model.critical_dt(), |dt| model.check_dt(dt))?;
+        let (dt, total) = plan(&run, &model)?;
         if let Some(ck) = resume {
             let bytes = std::fs::read(ck).map_err(|source| FemError::Io {
                 path: ck.to_path_buf(),
@@ -128,7 +121,7 @@ pub fn run(
         })
     };
     // Threads at least 1: `threads = 0` in the file means one, not rayon's default.
-    protocol::threads::worker_pool(run.threads.map(|t| t.max(1)), None)
+    cosim_util::threads::worker_pool(run.threads.map(|t| t.max(1)), None)
         .map_err(|e| FemError::Config(format!("run.threads: {e}")))?
         .install(body)
 }

@@ -215,13 +215,12 @@ fn interface_and_monitors() {
     for _ in 0..20 {
         m.step(dt);
     }
-    let mut pos = vec![[0.0; 3]; itf.len()];
-    let mut vel = vec![[0.0; 3]; itf.len()];
-    m.node_kinematics(&itf.nodes, &mut pos, &mut vel);
+    let mut kin = vec![[[0.0; 3]; 2]; itf.len()];
+    m.node_kinematics(&itf.nodes, &mut kin);
     for (k, &nd) in itf.nodes.iter().enumerate() {
         let (x, u) = (m.mesh().nodes[nd as usize], m.displacements()[nd as usize]);
-        assert_eq!(pos[k], [x[0] + u[0], x[1] + u[1], x[2] + u[2]]);
-        assert_eq!(vel[k], m.velocities()[nd as usize]);
+        assert_eq!(kin[k][0], [x[0] + u[0], x[1] + u[1], x[2] + u[2]]);
+        assert_eq!(kin[k][1], m.velocities()[nd as usize]);
     }
 
     // Guards the adapter relies on: a step above the critical one is refused, a NaN coupling

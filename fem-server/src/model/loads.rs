@@ -185,6 +185,20 @@ impl Model {
         Ok(())
     }
 
+    /// Replaces the forces of the held nodal-load set, node by node in its order (N, global
+    /// frame): the per-step update of a coupling load on fixed nodes, without copying the nodes.
+    pub fn set_nodal_forces(&mut self, forces: &[[f64; 3]]) -> Result<()> {
+        if forces.len() != self.nodal.nodes.len() {
+            return Err(FemError::Config(format!(
+                "nodal loads: got {} forces for {} nodes",
+                forces.len(),
+                self.nodal.nodes.len()
+            )));
+        }
+        self.nodal.forces.copy_from_slice(forces);
+        Ok(())
+    }
+
     /// The forces set from outside by [`Model::set_nodal_loads`] (none at first).
     pub fn nodal_loads(&self) -> &NodalLoads {
         &self.nodal

@@ -34,28 +34,18 @@ impl Model {
             .ok_or_else(|| unknown_set(&self.mesh, "monitor", set))
     }
 
-    /// Current positions x = X + u (m) and velocities (m/s) of the nodes `nodes`, into
-    /// `positions` and `velocities` (as far as each is long).
+    /// Current `[position x = X + u (m), velocity (m/s)]` of each node of `nodes`, global frame,
+    /// into `out` (as far as it is long).
     ///
     /// The velocity given is the half-step velocity `v_{n-1/2} = (u_n - u_{n-1}) / dt` of the last
     /// step: it is the only velocity consistent with the positions that does not depend on the
     /// next nodal loads (not yet known to a coupling partner), and integrated over the step it
     /// gives exactly the surface's displacement increment, which is what the DEM's incremental
     /// shear law needs.
-    pub fn node_kinematics(
-        &self,
-        nodes: &[u32],
-        positions: &mut [[f64; 3]],
-        velocities: &mut [[f64; 3]],
-    ) {
-        for (k, &n) in nodes.iter().enumerate() {
+    pub fn node_kinematics(&self, nodes: &[u32], out: &mut [[[f64; 3]; 2]]) {
+        for (o, &n) in out.iter_mut().zip(nodes) {
             let (x, u) = (self.mesh.nodes[n as usize], self.u[n as usize]);
-            if let Some(p) = positions.get_mut(k) {
-                *p = [x[0] + u[0], x[1] + u[1], x[2] + u[2]];
-            }
-            if let Some(v) = velocities.get_mut(k) {
-                *v = self.v[n as usize];
-            }
+            *o = [[x[0] + u[0], x[1] + u[1], x[2] + u[2]], self.v[n as usize]];
         }
     }
 

@@ -18,21 +18,26 @@ impl Model {
         self.safety * self.dt_stable
     }
 
-    /// Refuses a step that is not positive or exceeds [`Model::critical_dt`].
+    /// Refuses a step that is not positive or exceeds [`Model::critical_dt`] (the shared rule of
+    /// [`cosim_timestep::choose_dt`]).
     pub fn check_dt(&self, dt: f64) -> Result<()> {
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(FemError::Config(format!(
-                "time step must be > 0 s, got {dt}"
-            )));
-        }
-        if dt > self.critical_dt() {
-            return Err(FemError::Config(format!(
-                "time step {dt:e} s exceeds the critical step {:e} s of this mesh (safety factor {} applied)",
-                self.critical_dt(),
-                self.safety
-            )));
-        }
-        Ok(())
+        self.choose_dt(Some(dt), 1.0).map(|_| ())
+    }
+
+    /// The step to use (s) by the shared time-step rules: `requested` unless it exceeds
+    /// [`Model::critical_dt`] (refused), else `dt_safety` × the critical step.
+    pub fn choose_dt(&self, requested: Option<f64>, dt_safety: f64) -> Result<f64> {
+        use cosim_timestep::DtError;
+        cosim_timestep::choose_dt(requested, self.critical_dt(), dt_safety).map_err(|e| {
+            FemError::Config(match e {
+                DtError::NotPositive(dt) => format!("time step must be > 0 s, got {dt}"),
+                DtError::AboveCritical { dt, critical } => format!(
+                    "time step {dt:e} s exceeds the critical step {critical:e} s of this mesh (safety factor {} applied)",
+                    self.safety
+                ),
+                other => other.to_string(),
+            })
+        })
     }
 
     /// Smallest element height (node to opposite face, m): the LS-DYNA characteristic length.

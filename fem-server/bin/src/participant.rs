@@ -1,5 +1,7 @@
-//! The FEM as a coupling participant: a thin adapter of [`Model`] to
-//! [`protocol::driver::FemSolver`]. The protocol loop itself lives in the `protocol` crate.
+//! The FEM as a coupling participant: a thin adapter of [`fem::Model`] to the protocol's
+//! [`FemSolver`] / [`FemRunning`]. The protocol loop itself lives in the `protocol` crate; the
+//! coupling surface is chosen here ([`fem::Interface`]) and its nodes carry the coupling forces as
+//! the model's nodal loads.
 //!
 //! Outputs go to the participant's `--out` folder: `fem.pvd` + `fem_NNNNNNNN.vtu` and a row of
 //! `fem_history.csv` on the steps the orchestrator flags (and at the start). A checkpoint is `fem.ckpt` in the
@@ -7,28 +9,29 @@
 
 use std::path::{Path, PathBuf};
 
-use protocol::driver::{FemSetup, FemSolver, SetupInfo, SolverError, StepInfo};
-use protocol::{FailCode, Kinematics, MAX_MONITORS, Vec3};
-
-use crate::config::Scenario;
-use crate::error::FemError;
-use crate::interface::Interface;
-use crate::model::{Model, NodalLoads};
-use crate::output::OutputWriter;
+use fem::config::{OutputConfig, Scenario};
+use fem::output::OutputWriter;
+use fem::{FemError, Interface, Model, NodalLoads};
+use protocol::participant::driver::{
+    self, FemRunning, FemSetup, FemSolver, Running, SetupInfo, SolverError, StepInfo,
+};
+use protocol::{FailCode, MAX_MONITORS};
 
 /// File name of the FEM's part of a coupled checkpoint.
 pub const CHECKPOINT_FILE: &str = "fem.ckpt";
 
-/// The FEM participant's state.
+/// The FEM participant before Setup: where its configuration is and where its outputs go.
 pub struct FemParticipant {
     config: PathBuf,
     out: PathBuf,
-    model: Option<Model>,
-    writer: Option<OutputWriter>,
-    positions: Vec<[f64; 3]>,
-    velocities: Vec<[f64; 3]>,
-    /// The coupling forces on the interface nodes, handed to the model as its nodal loads.
-    loads: NodalLoads,
+}
+
+/// The FEM participant after Setup.
+pub struct RunningFem {
+    model: Model,
+    writer: OutputWriter,
+    /// The interface nodes (mesh indices), in the order of the exchanged arrays.
+    nodes: Vec<u32>,
     /// The nodes of each displacement monitor's set (None: no such set, the monitor is NaN).
     monitor_nodes: Vec<Option<Vec<u32>>>,
 }
@@ -52,35 +55,26 @@ impl FemParticipant {
         FemParticipant {
             config: config.to_path_buf(),
             out: out.to_path_buf(),
-            model: None,
-            writer: None,
-            positions: Vec::new(),
-            velocities: Vec::new(),
-            loads: NodalLoads::default(),
-            monitor_nodes: Vec::new(),
         }
-    }
-
-    fn model(&mut self) -> Result<&mut Model, SolverError> {
-        self.model
-            .as_mut()
-            .ok_or_else(|| SolverError::new(FailCode::Protocol, "no model: Setup has not run"))
     }
 }
 
 impl FemSolver for FemParticipant {
-    fn setup(&mut self, info: &SetupInfo) -> Result<FemSetup, SolverError> {
+    type Running = RunningFem;
+
+    fn setup(&mut self, info: &SetupInfo) -> Result<(FemSetup, RunningFem), SolverError> {
         let scenario = Scenario::load(&self.config).map_err(setup_error)?;
         let cfg = scenario.fem().map_err(setup_error)?.clone();
         let mut model = Model::from_config(&cfg, &scenario.base_dir).map_err(setup_error)?;
         // The coupling surface, on the model's mesh (elements in solver order); its nodes carry
         // the coupling forces as the model's nodal loads (zero until the first forces arrive).
         let iface = Interface::new(model.mesh(), &cfg.interface).map_err(setup_error)?;
-        self.loads = NodalLoads::zero(iface.nodes.clone());
-        model.set_nodal_loads(&self.loads).map_err(setup_error)?;
+        model
+            .set_nodal_loads(&NodalLoads::zero(iface.nodes.clone()))
+            .map_err(setup_error)?;
         if let Some(dir) = &info.restore_from {
             let path = dir.join(CHECKPOINT_FILE);
-            let bytes = protocol::driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
+            let bytes = driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
             model.restore_state(&bytes).map_err(|e| {
                 SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
             })?;
@@ -110,72 +104,57 @@ impl FemSolver for FemParticipant {
             critical_dt: model.critical_dt(),
             monitor_names: monitor_names(&cfg.output),
         };
-        self.positions = vec![[0.0; 3]; n];
-        self.velocities = vec![[0.0; 3]; n];
-        model.node_kinematics(&self.loads.nodes, &mut self.positions, &mut self.velocities);
-        self.monitor_nodes = cfg
+        let monitor_nodes = cfg
             .output
             .displacement
             .iter()
             .map(|s| model.nodes_of(s).ok())
             .collect();
-        self.model = Some(model);
-        self.writer = Some(writer);
         tracing::info!(
             interface_nodes = n,
             critical_dt = setup.critical_dt,
             "fem ready"
         );
-        Ok(setup)
+        let running = RunningFem {
+            model,
+            writer,
+            nodes: iface.nodes,
+            monitor_nodes,
+        };
+        Ok((setup, running))
+    }
+}
+
+impl FemRunning for RunningFem {
+    fn kinematics(&self, out: &mut [[[f64; 3]; 2]]) {
+        self.model.node_kinematics(&self.nodes, out);
     }
 
-    fn kinematics(&self, out: &mut [Kinematics]) {
-        // setup() and step() keep positions and velocities current.
-        for ((o, p), v) in out.iter_mut().zip(&self.positions).zip(&self.velocities) {
-            o.position = *p;
-            o.velocity = *v;
-        }
-    }
-
-    fn step(&mut self, s: &StepInfo, forces: Option<&[Vec3]>) -> Result<(), SolverError> {
+    fn step(&mut self, s: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError> {
         if let Some(f) = forces {
-            for (d, v) in self.loads.forces.iter_mut().zip(f) {
-                *d = v.v;
-            }
-            let loads = std::mem::take(&mut self.loads);
-            let r = self.model()?.set_nodal_loads(&loads);
-            self.loads = loads;
-            r.map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
+            self.model
+                .set_nodal_forces(f)
+                .map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
         }
-        let model = self
-            .model
-            .as_mut()
-            .ok_or_else(|| SolverError::new(FailCode::Protocol, "Step before Setup"))?;
+        let model = &mut self.model;
         model.step(s.dt);
         model.check_finite().map_err(|e| {
             SolverError::new(FailCode::NonFinite, format!("{e} (dt = {:e} s)", s.dt))
         })?;
-        model.node_kinematics(&self.loads.nodes, &mut self.positions, &mut self.velocities);
-        let (Some(model), Some(writer)) = (self.model.as_mut(), self.writer.as_mut()) else {
-            return Err(SolverError::new(FailCode::Protocol, "Step before Setup"));
-        };
         // The history (with its reactions, one assembly each) and the fields are written on the
         // steps the orchestrator flags; the per-step series is the orchestrator's monitors.csv.
         if s.output {
-            writer
-                .write_history(model)
-                .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))?;
-            writer
-                .write_fields(model)
-                .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))?;
+            let io = |e: FemError| SolverError::new(FailCode::Io, e.to_string());
+            self.writer.write_history(model).map_err(io)?;
+            self.writer.write_fields(model).map_err(io)?;
         }
         Ok(())
     }
+}
 
+impl Running for RunningFem {
     fn monitors(&self) -> Vec<f64> {
-        let Some(model) = &self.model else {
-            return Vec::new();
-        };
+        let model = &self.model;
         let mut model_values = Vec::new();
         for nodes in &self.monitor_nodes {
             model_values.extend(
@@ -192,17 +171,16 @@ impl FemSolver for FemParticipant {
     }
 
     fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
-        let model = self.model()?;
-        if model.steps() != step {
+        if self.model.steps() != step {
             return Err(SolverError::new(
                 FailCode::Protocol,
                 format!(
                     "checkpoint of step {step} requested, the FEM is at step {}",
-                    model.steps()
+                    self.model.steps()
                 ),
             ));
         }
-        protocol::driver::write_checkpoint(dir, CHECKPOINT_FILE, &model.save_state())
+        driver::write_checkpoint(dir, CHECKPOINT_FILE, &self.model.save_state())
     }
 
     fn finish(&mut self) -> Result<(), SolverError> {
@@ -214,7 +192,7 @@ impl FemSolver for FemParticipant {
 /// gravity and coupling forces), kinetic energy, applied load (the prescribed loads alone), at most
 /// [`MAX_MONITORS`]. Reactions are not monitored every step (each costs a force
 /// assembly); they are in `fem_history.csv` on the output steps.
-fn monitor_names(cfg: &crate::config::OutputConfig) -> Vec<String> {
+fn monitor_names(cfg: &OutputConfig) -> Vec<String> {
     let mut names: Vec<String> = cfg
         .displacement
         .iter()

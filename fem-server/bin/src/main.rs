@@ -1,4 +1,7 @@
-//! `fem-server`: the explicit FEM solver's command line.
+//! `fem-server`: the explicit FEM solver's command line: `solve` (standalone run), `mesh`,
+//! `info`, and participant mode (the adapter in [`participant`]).
+
+mod participant;
 
 use std::path::PathBuf;
 
@@ -17,7 +20,7 @@ struct Cli {
     command: Option<Command>,
     /// Participant mode, as the orchestrator starts it (protocol/PROTOCOL.md §1).
     #[command(flatten)]
-    participant: protocol::cli::ParticipantArgs,
+    participant: protocol::participant::cli::ParticipantArgs,
 }
 
 #[derive(Subcommand)]
@@ -132,8 +135,8 @@ fn real_main() -> anyhow::Result<()> {
 }
 
 /// Participant mode: `--run ID --role fem --config SCENARIO --out DIR`, or `--check`.
-fn participant(args: &protocol::cli::ParticipantArgs) -> anyhow::Result<()> {
-    use protocol::cli::Mode;
+fn participant(args: &protocol::participant::cli::ParticipantArgs) -> anyhow::Result<()> {
+    use protocol::participant::cli::Mode;
     if !args.given() {
         anyhow::bail!(
             "give a subcommand (see --help), or the participant arguments --run/--role/--config/--out"
@@ -158,9 +161,9 @@ fn participant(args: &protocol::cli::ParticipantArgs) -> anyhow::Result<()> {
         Mode::Run { run, config, out } => {
             let announce =
                 protocol::participant::Announce::new("fem-server", env!("CARGO_PKG_VERSION"));
-            let mut solver = fem::server::FemParticipant::new(&config, &out);
-            protocol::threads::run_participant(None, || {
-                protocol::driver::run_fem(&run, &announce, &mut solver)
+            let mut solver = participant::FemParticipant::new(&config, &out);
+            cosim_util::threads::run_participant(None, || {
+                protocol::participant::driver::run_fem(&run, &announce, &mut solver)
             })
             .map_err(anyhow::Error::msg)?
             .map_err(|e| anyhow::anyhow!("{e}"))
