@@ -8,7 +8,7 @@ use protocol::{Role, RunId};
 
 use orchestrator::exit::{Exit, RunError};
 use orchestrator::scenario::Scenario;
-use orchestrator::{launch, lockstep, resume, signals};
+use orchestrator::{launch, resume, session, signals};
 
 #[derive(Parser)]
 #[command(
@@ -168,13 +168,13 @@ fn execute(
             tracing::info!(scenario = %sc.path.display(), run = %run_id, out = %out.display(), step = r.step, "resuming run")
         }
     }
-    let opts = lockstep::RunOptions {
+    let opts = session::RunOptions {
         out: out.clone(),
         run_id,
         quiet,
         resume,
     };
-    let summary = lockstep::run(sc, &opts)?;
+    let summary = session::run(sc, &opts)?;
     let rate = summary.steps as f64 / summary.wall.as_secs_f64().max(1e-9);
     println!(
         "finished {} steps of {:e} s ({:e} s simulated) in {:.2} s wall, {:.1} steps/s; outputs in {}",

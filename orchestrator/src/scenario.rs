@@ -28,9 +28,9 @@ struct File {
     coupling: Option<toml::Table>,
     /// `[[plot]]`: PNG plots of monitor columns written into the run folder.
     #[serde(default)]
-    plot: Vec<Spanned<crate::plots::PlotSpec>>,
+    plot: Vec<Spanned<crate::reports::plots::PlotSpec>>,
     /// `[cycles]`: per-cycle report of a cyclically loaded run.
-    cycles: Option<Spanned<crate::cycles::CycleSpec>>,
+    cycles: Option<Spanned<crate::reports::cycles::CycleSpec>>,
 }
 
 /// `[simulation]`: how long, how fine, which scheme, and the run's limits.
@@ -97,9 +97,9 @@ pub struct Scenario {
     /// Participant command lines (DEM, FEM); `None` means the built-in server.
     pub commands: [Option<Vec<String>>; 2],
     /// The `[[plot]]` tables with the line each starts on.
-    pub plots: Vec<(crate::plots::PlotSpec, usize)>,
+    pub plots: Vec<(crate::reports::plots::PlotSpec, usize)>,
     /// The `[cycles]` table and its line.
-    pub cycles: Option<(crate::cycles::CycleSpec, usize)>,
+    pub cycles: Option<(crate::reports::cycles::CycleSpec, usize)>,
 }
 
 impl Scenario {

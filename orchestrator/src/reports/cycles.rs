@@ -109,7 +109,7 @@ pub fn write_cycles(
     spec: &CycleSpec,
     dir: &Path,
 ) -> Result<Vec<Vec<f64>>, String> {
-    let (header, cols) = crate::plots::read_csv(monitors)?;
+    let (header, cols) = super::plots::read_csv(monitors)?;
     let col = |name: &str| {
         header
             .iter()

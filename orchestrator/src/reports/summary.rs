@@ -1,0 +1,87 @@
+//! `summary.txt`: the totals of the step loop and, after a complete run with a `[cycles]` table,
+//! the cycle report's lines. Written once, when the run is over.
+
+use std::path::Path;
+use std::time::Duration;
+
+use crate::exit::{Exit, RunError};
+
+/// Name of the file in the run folder.
+pub const FILE: &str = "summary.txt";
+
+/// What the step loop did, as far as it got before Stop was acknowledged.
+#[derive(Debug, Clone, Copy)]
+pub struct Totals {
+    /// Completed steps (counted from 0, also for a resumed run).
+    pub steps: u64,
+    /// The time step (s).
+    pub dt: f64,
+    /// Wall-clock time of the step loop and the stop.
+    pub wall: Duration,
+    /// Whether a Ctrl-C or SIGTERM ended the steps early.
+    pub interrupted: bool,
+}
+
+impl Totals {
+    /// Simulated time (s): `steps`·dt.
+    pub fn simulated(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+}
+
+/// The text of `summary.txt`: the totals, then each of the `report` lines.
+pub fn text(t: &Totals, report: &[String]) -> String {
+    let mut text = format!(
+        "steps = {}\ndt = {:e}\nsimulated_time = {:e}\nwall_time_s = {:.3}\nsteps_per_second = {:.1}\ninterrupted = {}\n",
+        t.steps,
+        t.dt,
+        t.simulated(),
+        t.wall.as_secs_f64(),
+        t.steps as f64 / t.wall.as_secs_f64().max(1e-9),
+        t.interrupted,
+    );
+    for l in report {
+        text.push_str(l);
+        text.push('\n');
+    }
+    text
+}
+
+/// Writes `summary.txt` into the run folder `out`.
+pub fn write(out: &Path, t: &Totals, report: &[String]) -> Result<(), RunError> {
+    cosim_io::write_atomic(&out.join(FILE), text(t, report).as_bytes())
+        .map_err(|e| RunError::new(Exit::Internal, format!("cannot write summary.txt: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn totals_then_report_lines() {
+        let t = Totals {
+            steps: 40,
+            dt: 1e-3,
+            wall: Duration::from_millis(2500),
+            interrupted: false,
+        };
+        let report = [
+            "cycles_completed = 2".to_string(),
+            "final.\"fem.u\" = -1e-3".into(),
+        ];
+        assert_eq!(
+            text(&t, &report),
+            "steps = 40\ndt = 1e-3\nsimulated_time = 4e-2\nwall_time_s = 2.500\nsteps_per_second = 16.0\ninterrupted = false\ncycles_completed = 2\nfinal.\"fem.u\" = -1e-3\n"
+        );
+        let t = Totals {
+            steps: 0,
+            wall: Duration::ZERO,
+            interrupted: true,
+            ..t
+        };
+        assert_eq!(
+            text(&t, &[]),
+            "steps = 0\ndt = 1e-3\nsimulated_time = 0e0\nwall_time_s = 0.000\nsteps_per_second = 0.0\ninterrupted = true\n"
+        );
+    }
+}

@@ -1,0 +1,234 @@
+//! The coupled steps and the checks on every answer (PROTOCOL.md §4). A serial step n is the
+//! DEM's step n, then the FEM's; a parallel step n sends Step to both at once and waits for both.
+//! Every wait watches the participant processes and Ctrl-C; every status is checked for its kind
+//! and step, and a Failed status, a death or a hang becomes the run's error with its exit code.
+
+use std::ops::Range;
+use std::path::Path;
+use std::time::Duration;
+
+use protocol::coordinator::{Coordinator, Received, WaitError};
+use protocol::{Command, CommandKind, FLAG_OUTPUT, FailCode, Role, Scheme, StatusKind};
+
+use crate::checkpoints::CheckpointPlan;
+use crate::exit::{Exit, RunError};
+use crate::monitors::MonitorLog;
+use crate::session::Procs;
+use crate::signals;
+
+/// A command of `kind` with every other field zero.
+pub(crate) fn cmd(kind: CommandKind) -> Command {
+    Command {
+        kind: kind as u32,
+        ..Command::default()
+    }
+}
+
+/// The last `n` lines of a participant's log, as a suffix for an error message (what a crashed
+/// participant printed is usually the explanation).
+fn log_tail(log: &Path, n: usize) -> String {
+    let text = std::fs::read_to_string(log).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    if lines.is_empty() {
+        return String::new();
+    }
+    let tail = lines[lines.len().saturating_sub(n)..].join("\n  ");
+    format!("; last lines of {}:\n  {tail}", log.display())
+}
+
+/// Maps a wait failure to the user's message and exit code.
+fn wait_error(e: WaitError, procs: &Procs, phase: &str) -> RunError {
+    if procs.interrupted {
+        return RunError::new(Exit::Interrupted, format!("interrupted {phase}"));
+    }
+    match e {
+        WaitError::Timeout { role, waited } => RunError::new(
+            Exit::Hung,
+            format!(
+                "{role} participant hung {phase}: no answer within {:.1} s",
+                waited.as_secs_f64()
+            ),
+        ),
+        WaitError::Died { role, reason } => RunError::new(
+            Exit::ParticipantDied,
+            format!(
+                "{role} participant {reason} {phase}{}",
+                log_tail(&procs.logs[role.index()], 6)
+            ),
+        ),
+        WaitError::Transport(e) => {
+            RunError::new(Exit::Internal, format!("shared memory error {phase}: {e}"))
+        }
+    }
+}
+
+/// Waits for one status from each of `roles`, watching the processes and Ctrl-C.
+pub(crate) fn wait_for(
+    coord: &mut Coordinator,
+    procs: &mut Procs,
+    roles: &[Role],
+    timeout: Duration,
+    phase: &str,
+) -> Result<Vec<Received>, RunError> {
+    let r = coord.wait(roles, timeout, &mut |role| procs.watch(role));
+    r.map_err(|e| wait_error(e, procs, phase))
+}
+
+/// Checks that a status is of the expected kind (and step); a Failed becomes the run's error.
+pub(crate) fn expect(
+    r: &Received,
+    kind: StatusKind,
+    step: Option<u64>,
+    phase: &str,
+) -> Result<(), RunError> {
+    let s = &r.status;
+    if s.kind == StatusKind::Failed as u32 {
+        let code = FailCode::from_u32(s.code);
+        let exit = match code {
+            FailCode::WrongStep | FailCode::VersionMismatch | FailCode::Protocol => Exit::Protocol,
+            FailCode::Config => Exit::BadScenario,
+            _ => Exit::ParticipantFailed,
+        };
+        return Err(RunError::new(
+            exit,
+            format!(
+                "{} participant failed {phase} ({}): {}",
+                r.role,
+                code.as_str(),
+                s.message()
+            ),
+        ));
+    }
+    if s.kind != kind as u32 || step.is_some_and(|n| s.step != n) {
+        return Err(RunError::new(
+            Exit::Protocol,
+            format!(
+                "{} participant sent status kind {} for step {} {phase}; expected {kind:?}{}",
+                r.role,
+                s.kind,
+                s.step,
+                step.map(|n| format!(" for step {n}")).unwrap_or_default()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// What the step loop runs: steps `range` of a run of `range.end` steps.
+pub(crate) struct Schedule {
+    pub scheme: Scheme,
+    /// The time step (s).
+    pub dt: f64,
+    pub range: Range<u64>,
+    /// Steps between output files (0: only the last step's).
+    pub output_interval: u64,
+    /// Longest wait for a step's statuses.
+    pub timeout: Duration,
+}
+
+impl Schedule {
+    /// The Step command of step `n`, at time n·dt, flagged for output at every
+    /// `output_interval`-th step and at the last one.
+    fn command(&self, n: u64) -> Command {
+        let mut step = cmd(CommandKind::Step);
+        step.step = n;
+        step.time = n as f64 * self.dt;
+        step.dt = self.dt;
+        if self.is_last(n)
+            || (self.output_interval > 0 && (n + 1).is_multiple_of(self.output_interval))
+        {
+            step.flags |= FLAG_OUTPUT;
+        }
+        step
+    }
+
+    fn is_last(&self, n: u64) -> bool {
+        n + 1 == self.range.end
+    }
+}
+
+/// A progress bar over the run's `steps`, starting at `first` (hidden when `quiet`).
+pub(crate) fn progress_bar(quiet: bool, steps: u64, first: u64) -> indicatif::ProgressBar {
+    if quiet {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(steps);
+    b.set_position(first);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} steps, {per_sec}, ETA {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// Runs the scheduled steps, one monitors row each and a checkpoint where `plan` has one due,
+/// until the last or a Ctrl-C (which sets `procs.interrupted` and ends the loop before the next
+/// step). Returns the number of completed steps, counted from 0.
+pub(crate) fn run_steps(
+    s: &Schedule,
+    coord: &mut Coordinator,
+    procs: &mut Procs,
+    monitors: &mut MonitorLog,
+    plan: &CheckpointPlan,
+    bar: &indicatif::ProgressBar,
+) -> Result<u64, RunError> {
+    let mut done_steps = s.range.start;
+    for n in s.range.clone() {
+        if signals::interrupted() {
+            procs.interrupted = true;
+            break;
+        }
+        let statuses = step(s, n, coord, procs)?;
+        monitors.row(n, s.dt, &statuses)?;
+        done_steps = n + 1;
+        bar.set_position(done_steps);
+        if plan.due(done_steps) && !s.is_last(n) {
+            plan.write(coord, procs, done_steps)?;
+        }
+    }
+    bar.finish_and_clear();
+    Ok(done_steps)
+}
+
+/// One coupled step `n` in the schedule's scheme; returns both Done statuses, in role order.
+fn step(
+    s: &Schedule,
+    n: u64,
+    coord: &mut Coordinator,
+    procs: &mut Procs,
+) -> Result<Vec<Received>, RunError> {
+    let step = s.command(n);
+    let phase = format!("at step {n}");
+    let send = |coord: &Coordinator, role: Role| {
+        coord.send(role, step).map_err(|e| {
+            RunError::new(
+                Exit::Internal,
+                format!("cannot send step {n} to {role}: {e}"),
+            )
+        })
+    };
+    let mut statuses = Vec::with_capacity(2);
+    match s.scheme {
+        Scheme::Serial => {
+            for role in Role::ALL {
+                send(coord, role)?;
+                let r = wait_for(coord, procs, &[role], s.timeout, &phase)?;
+                expect(&r[0], StatusKind::Done, Some(n), &phase)?;
+                statuses.extend(r);
+            }
+        }
+        Scheme::Parallel => {
+            send(coord, Role::Dem)?;
+            send(coord, Role::Fem)?;
+            let r = wait_for(coord, procs, &Role::ALL, s.timeout, &phase)?;
+            for s in &r {
+                expect(s, StatusKind::Done, Some(n), &phase)?;
+            }
+            statuses.extend(r);
+        }
+    }
+    statuses.sort_by_key(|r| r.role);
+    Ok(statuses)
+}
