@@ -58,7 +58,7 @@ pub fn command_line(
 pub struct SpawnOptions {
     /// Append to the log (a resumed run) instead of starting it afresh.
     pub append_log: bool,
-    /// Ask the participant to place its threads (`protocol::threads::PIN_ENV`).
+    /// Ask the participant to place its threads (`cosim_util::threads::PIN_ENV`).
     pub pin_threads: bool,
 }
 
@@ -102,7 +102,7 @@ impl Participant {
             .stderr(log_err)
             .process_group(0);
         if pin_threads {
-            cmd.env(protocol::threads::PIN_ENV, "1");
+            cmd.env(cosim_util::threads::PIN_ENV, "1");
         }
         // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
         unsafe {

@@ -56,7 +56,7 @@ struct Simulation {
     /// Steps between coupled checkpoints (0 = none). Default 0.
     checkpoint_interval: Option<Spanned<i64>>,
     /// Place the protocol-driving threads on one core and the solvers' workers on the others
-    /// (`protocol::threads`). Default false.
+    /// (`cosim_util::threads`). Default false.
     pin_threads: Option<bool>,
 }
 
@@ -91,7 +91,7 @@ pub struct Scenario {
     pub setup_timeout: f64,
     pub output_interval: u64,
     pub checkpoint_interval: u64,
-    /// Place the run's threads (`protocol::threads`): protocol threads on one core, workers on
+    /// Place the run's threads (`cosim_util::threads`): protocol threads on one core, workers on
     /// the others.
     pub pin_threads: bool,
     /// Participant command lines (DEM, FEM); `None` means the built-in server.

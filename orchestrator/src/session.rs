@@ -174,9 +174,9 @@ fn start_participants(
     }
     // Only now: the participants inherit the affinity of the thread that starts them.
     if sc.pin_threads
-        && let Some(p) = protocol::threads::placement()
+        && let Some(p) = cosim_util::threads::placement()
     {
-        protocol::threads::pin_protocol_thread(&p);
+        cosim_util::threads::pin_protocol_thread(&p);
     }
     Ok(())
 }

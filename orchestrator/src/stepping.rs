@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use protocol::coordinator::{Coordinator, Received, WaitError};
-use protocol::{Command, CommandKind, FLAG_OUTPUT, FailCode, Role, Scheme, StatusKind};
+use protocol::{Command, CommandKind, FLAG_OUTPUT, FailCode, Role, Scheme, StatusKind, scheme};
 
 use crate::checkpoints::CheckpointPlan;
 use crate::exit::{Exit, RunError};
@@ -210,24 +210,22 @@ fn step(
         })
     };
     let mut statuses = Vec::with_capacity(2);
-    match s.scheme {
-        Scheme::Serial => {
-            for role in Role::ALL {
-                send(coord, role)?;
-                let r = wait_for(coord, procs, &[role], s.timeout, &phase)?;
-                expect(&r[0], StatusKind::Done, Some(n), &phase)?;
-                statuses.extend(r);
-            }
-        }
-        Scheme::Parallel => {
-            send(coord, Role::Dem)?;
-            send(coord, Role::Fem)?;
-            let r = wait_for(coord, procs, &Role::ALL, s.timeout, &phase)?;
-            for s in &r {
-                expect(s, StatusKind::Done, Some(n), &phase)?;
-            }
+    // The scheme's order of grants (protocol::scheme): serial DEM then FEM, parallel both at once.
+    if scheme::grants_in_turn(s.scheme) {
+        for role in Role::ALL {
+            send(coord, role)?;
+            let r = wait_for(coord, procs, &[role], s.timeout, &phase)?;
+            expect(&r[0], StatusKind::Done, Some(n), &phase)?;
             statuses.extend(r);
         }
+    } else {
+        send(coord, Role::Dem)?;
+        send(coord, Role::Fem)?;
+        let r = wait_for(coord, procs, &Role::ALL, s.timeout, &phase)?;
+        for s in &r {
+            expect(s, StatusKind::Done, Some(n), &phase)?;
+        }
+        statuses.extend(r);
     }
     statuses.sort_by_key(|r| r.role);
     Ok(statuses)

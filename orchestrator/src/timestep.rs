@@ -1,58 +1,61 @@
-//! The run's time step and step count: the scenario's dt checked against the participants'
-//! critical steps (or the automatic one), and the number of steps a duration takes.
+//! The run's time step and step count by the shared rules of `protocol::timestep`: the
+//! scenario's dt checked against the participants' critical steps (or the automatic one), and the
+//! number of steps a duration takes. This module only names who and where for the messages.
 
 use protocol::Role;
+use protocol::timestep::{self, DtError};
 
 use crate::exit::{Exit, RunError};
 use crate::scenario::{Length, Scenario};
 
-/// The scenario's dt (refused if above a participant's critical step), or the automatic one.
-/// `resumed` is a resumed run's dt, which takes the place of the scenario's; `critical` holds the
-/// participants' critical steps (s, by [`Role::index`]; infinite when a participant sets no limit).
+/// The scenario's dt (refused if above a participant's critical step), or the automatic one
+/// (`dt_safety` × the smaller critical step). `resumed` is a resumed run's dt, which takes the
+/// place of the scenario's; `critical` holds the participants' critical steps (s, by
+/// [`Role::index`]; infinite when a participant sets no limit).
 pub(crate) fn choose_dt(
     sc: &Scenario,
     resumed: Option<f64>,
     critical: [f64; 2],
 ) -> Result<f64, RunError> {
+    // A participant's nonsense is named even when the other's step is smaller.
+    for role in Role::ALL {
+        let c = critical[role.index()];
+        if c.is_nan() || c <= 0.0 {
+            return Err(RunError::new(
+                Exit::Protocol,
+                format!(
+                    "{role} participant reported a critical time step of {c}, which is not positive"
+                ),
+            ));
+        }
+    }
     let (limit, who) = if critical[0] <= critical[1] {
         (critical[0], Role::Dem)
     } else {
         (critical[1], Role::Fem)
     };
-    if limit.is_nan() || limit <= 0.0 {
-        return Err(RunError::new(
-            Exit::Protocol,
-            format!(
-                "{who} participant reported a critical time step of {limit}, which is not positive"
-            ),
-        ));
-    }
-    match resumed.or(sc.dt) {
-        Some(dt) if dt > limit => Err(RunError::new(
+    let path = sc.path.display();
+    timestep::choose_dt(resumed.or(sc.dt), limit, sc.dt_safety).map_err(|e| match e {
+        DtError::AboveCritical { dt, critical } => RunError::new(
             Exit::BadScenario,
             format!(
-                "{}: simulation.dt = {dt:e} s exceeds the {who} participant's critical time step {limit:e} s",
-                sc.path.display()
+                "{path}: simulation.dt = {dt:e} s exceeds the {who} participant's critical time step {critical:e} s"
             ),
-        )),
-        Some(dt) => Ok(dt),
-        None if limit.is_finite() => Ok(sc.dt_safety * limit),
-        None => Err(RunError::new(
+        ),
+        DtError::Unlimited => RunError::new(
             Exit::BadScenario,
-            format!(
-                "{}: no participant limits the time step; set simulation.dt",
-                sc.path.display()
-            ),
-        )),
-    }
+            format!("{path}: no participant limits the time step; set simulation.dt"),
+        ),
+        other => RunError::new(Exit::BadScenario, format!("{path}: simulation.dt: {other}")),
+    })
 }
 
-/// The number of coupled steps of step `dt` (s): the scenario's count, or ceil(duration / dt),
-/// at least 1.
+/// The number of coupled steps of step `dt` (s): the scenario's count, or
+/// [`timestep::steps_in`] of its duration.
 pub(crate) fn step_count(length: Length, dt: f64) -> u64 {
     match length {
         Length::Steps(n) => n,
-        Length::Duration(d) => (d / dt).ceil().max(1.0) as u64,
+        Length::Duration(d) => timestep::steps_in(d, dt),
     }
 }
 
@@ -96,10 +99,11 @@ mod tests {
             assert_eq!(e.exit, Exit::Protocol);
             assert!(e.message.starts_with("dem participant reported"), "{e}");
         }
-        // The smaller step is found with `<=`, so a NaN is the limit only in the FEM's place.
+        // A NaN is refused in either place, naming the participant.
         let e = choose_dt(&sc, None, [1.0, f64::NAN]).unwrap_err();
         assert!(e.message.starts_with("fem participant reported"), "{e}");
-        assert_eq!(choose_dt(&sc, None, [f64::NAN, 1.0]).unwrap(), 0.5);
+        let e = choose_dt(&sc, None, [f64::NAN, 1.0]).unwrap_err();
+        assert!(e.message.starts_with("dem participant reported"), "{e}");
     }
 
     #[test]
@@ -107,5 +111,7 @@ mod tests {
         assert_eq!(step_count(Length::Steps(7), 1.0), 7);
         assert_eq!(step_count(Length::Duration(1.0), 0.3), 4);
         assert_eq!(step_count(Length::Duration(1e-9), 1.0), 1);
+        // A duration that is a whole number of steps up to round-off is that number.
+        assert_eq!(step_count(Length::Duration(0.01), 1e-5), 1000);
     }
 }
