@@ -11,7 +11,7 @@ const EXE: &str = env!("CARGO_BIN_EXE_fem-server");
 fn info_and_solve() {
     let scenario = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/scenarios/sleeper_standalone.toml"
+        "/../scenarios/sleeper_standalone.toml"
     );
     let out = Command::new(EXE)
         .args(["info", scenario])
