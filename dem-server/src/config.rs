@@ -49,7 +49,7 @@ pub struct DemConfig {
     /// Worker threads (rayon). Default: rayon's choice (all cores).
     #[serde(default)]
     pub threads: Option<usize>,
-    /// FEM prism thickness relative to √(2·triangle area). Default 0.5.
+    /// FEM prism thickness relative to √(2·triangle area). Default 0.5 ([`crate::fem_surface::DEFAULT_THICKNESS_FACTOR`]).
     #[serde(default = "default_thickness")]
     pub fem_thickness_factor: f64,
     /// Material of the FEM particles (name from `materials`). Default: the first material.
@@ -81,7 +81,7 @@ fn default_damping() -> f64 {
     0.2
 }
 fn default_thickness() -> f64 {
-    0.5
+    crate::fem_surface::DEFAULT_THICKNESS_FACTOR
 }
 
 /// `[dem.container]`: the box [lo, hi] (m).
@@ -188,12 +188,27 @@ pub struct RunConfig {
     /// Multiplier of the critical step when `dt` is absent. Default 1 (the critical step has its own safety).
     #[serde(default = "unit")]
     pub dt_factor: f64,
-    /// Output interval (s) for VTU/CSV. Default: 20 outputs over the run.
+    /// Steps between VTU/CSV outputs (and after the last), as the FEM's `[run]` and the orchestrator's
+    /// `[simulation]` count it. Default: 20 outputs over the run. A float (the old form, in seconds) is refused
+    /// by the run with the step count to give instead, see [`OutputInterval`].
     #[serde(default)]
-    pub output_interval: Option<f64>,
+    pub output_interval: Option<OutputInterval>,
     /// Write a checkpoint every this many steps (0 = only at the end). Default 0.
     #[serde(default)]
-    pub checkpoint_every: u64,
+    pub checkpoint_interval: u64,
+    /// The old name of `checkpoint_interval`: refused by the run with a message naming the new key.
+    #[serde(default)]
+    pub checkpoint_every: Option<toml::Value>,
+}
+
+/// `[run] output_interval` as written: a whole number of steps, or a float, the old form in seconds (refused).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum OutputInterval {
+    /// Steps between outputs.
+    Steps(i64),
+    /// The old form (s).
+    Seconds(f64),
 }
 
 fn unit() -> f64 {

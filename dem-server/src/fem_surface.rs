@@ -5,7 +5,7 @@
 //! the reference area. Where the surface folds sharply (a convex edge whose faces meet at less than 90°,
 //! such as the base and a sloped side of a sleeper), the prism extruded along −n would reach past the
 //! neighbouring face, out of the body; there the neighbour's plane bounds the prism as well
-//! ([`FemSurface::clip_planes`]). Contact forces are split to the nodes by the barycentric weights of the
+//! ([`FemSurface::prism`]). Contact forces are split to the nodes by the barycentric weights of the
 //! contact point projected on the triangle (clamped to it), and the triangle's velocity at that point is the
 //! same interpolation of the nodal velocities, so Σ nodal forces = Σ contact forces exactly (Σ wᵢ = 1).
 
@@ -13,6 +13,57 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DemError, Result};
+
+/// Default prism thickness relative to √(2A) (`[dem] fem_thickness_factor`, and the `dem-server contact`
+/// tool's triangles without a `thickness`).
+pub const DEFAULT_THICKNESS_FACTOR: f64 = 0.5;
+
+/// Prism thickness t = factor·√(2A) (m) of triangle `c` of area A (m²); `None` when the area is not > 0.
+pub fn prism_thickness(c: &[Vector3<f64>; 3], factor: f64) -> Option<f64> {
+    let twice_area = (c[1] - c[0]).cross(&(c[2] - c[0])).norm();
+    if !(twice_area > 0.0) {
+        return None;
+    }
+    Some(factor * twice_area.sqrt())
+}
+
+/// One FEM particle: the prism of thickness t under triangle `corners` (outward normal n, see the module
+/// doc), as the convex region {x : nⱼ·x ≤ dⱼ} of its clip planes (world frame, m): the 5 of
+/// [`prism_planes`], and up to 3 planes of wedge neighbours.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prism {
+    /// Triangle corners (m).
+    pub corners: [Vector3<f64>; 3],
+    /// Thickness t (m).
+    pub thickness: f64,
+    planes: [(Vector3<f64>, f64); 8],
+    len: usize,
+}
+
+impl Prism {
+    /// The prism of thickness t under triangle `corners`, bounded by its own 5 planes only.
+    pub fn new(corners: [Vector3<f64>; 3], thickness: f64) -> Prism {
+        let mut planes = [(Vector3::zeros(), 0.0); 8];
+        planes[..5].copy_from_slice(&prism_planes(&corners, thickness));
+        Prism {
+            corners,
+            thickness,
+            planes,
+            len: 5,
+        }
+    }
+
+    /// Bounds the prism by one more plane (n·x ≤ d); at most 3 are added.
+    fn bound(&mut self, plane: (Vector3<f64>, f64)) {
+        self.planes[self.len] = plane;
+        self.len += 1;
+    }
+
+    /// The clip planes (n·x ≤ d, world frame, m).
+    pub fn planes(&self) -> &[(Vector3<f64>, f64)] {
+        &self.planes[..self.len]
+    }
+}
 
 /// The FEM interface as seen by the DEM.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -50,14 +101,9 @@ impl FemSurface {
                     pos.len()
                 )));
             }
-            let [a, b, c] = t.map(|i| pos[i as usize]);
-            let twice_area = (b - a).cross(&(c - a)).norm();
-            if !(twice_area > 0.0) {
-                return Err(DemError::InvalidShape(format!(
-                    "FEM triangle {k} has zero area"
-                )));
-            }
-            thickness.push(thickness_factor * twice_area.sqrt());
+            let th = prism_thickness(&t.map(|i| pos[i as usize]), thickness_factor)
+                .ok_or_else(|| DemError::InvalidShape(format!("FEM triangle {k} has zero area")))?;
+            thickness.push(th);
         }
         Ok(FemSurface {
             wedge: wedge_neighbours(&pos, triangles),
@@ -98,23 +144,27 @@ impl FemSurface {
         self.triangles[k].map(|i| self.positions[i as usize])
     }
 
-    /// The clip planes (n·x ≤ d, world frame, m) of prism k at the current positions: the 5 of
-    /// [`prism_planes`], then the current plane of each [`FemSurface::wedge`] neighbour. Returns the planes
-    /// and how many of them are used.
-    pub fn clip_planes(&self, k: usize) -> ([(Vector3<f64>, f64); 8], usize) {
-        let c = self.corners(k);
-        let mut out = [(Vector3::zeros(), 0.0); 8];
-        out[..5].copy_from_slice(&prism_planes(&c, self.thickness[k]));
-        let mut len = 5;
+    /// Prism k at the current positions: [`Prism::new`] of the triangle, bounded by the current plane of each
+    /// [`FemSurface::wedge`] neighbour.
+    pub fn prism(&self, k: usize) -> Prism {
+        let mut p = Prism::new(self.corners(k), self.thickness[k]);
         for &m in self.wedge.get(k).into_iter().flatten() {
             if m != NO_WEDGE {
                 let cm = self.corners(m as usize);
                 let n = triangle_normal(&cm);
-                out[len] = (n, n.dot(&cm[0]));
-                len += 1;
+                p.bound((n, n.dot(&cm[0])));
             }
         }
-        (out, len)
+        p
+    }
+
+    /// Velocity (m/s) of triangle k's point with barycentric weights `w`: the same interpolation of the nodal
+    /// velocities.
+    pub fn velocity_at(&self, k: usize, w: &[f64; 3]) -> Vector3<f64> {
+        let tri = self.triangles[k];
+        (0..3)
+            .map(|i| self.velocities[tri[i] as usize] * w[i])
+            .sum::<Vector3<f64>>()
     }
 
     /// The 6 vertices of prism k (top triangle then bottom).

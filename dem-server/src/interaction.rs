@@ -3,17 +3,17 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::ContactGeom;
-use crate::contact::geometry::{NormalRule, Placed, Scratch, poly_planes, poly_poly};
+use crate::contact::geometry::{ContactGeom, Placed, Scratch};
 use crate::contact::law::{ContactForce, RelKin, ShearState, volumetric};
 use crate::contact::material::PairMaterial;
-use crate::contact::sat::{SepAxis, separated};
+use crate::contact::sat::SepAxis;
+use crate::contact::{stone_prism, stone_stone, stone_wall};
 use crate::dynamics::{Body, Motion};
-use crate::fem_surface::{FemSurface, barycentric_clamped, triangle_normal};
+use crate::fem_surface::FemSurface;
 use crate::geom::Polyhedron;
 use crate::wall::Wall;
 
-/// What a stone is paired with.
+/// What a stone is paired with: the pair kind, each with its query in [`crate::contact`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum Other {
     Body(u32),
@@ -82,97 +82,89 @@ fn placed<'a>(w: &World<'a>, i: u32) -> Placed<'a> {
     }
 }
 
-/// Evaluates one pair: geometry, then the law with the pair's own shear history.
-pub fn evaluate(w: &World, p: &mut Pair, s: &mut Scratch) {
+/// What the law needs of the other side (B) of a contact besides the geometry.
+struct Counterpart {
+    /// Material group of B.
+    material: u32,
+    /// Velocity of B's material point at the contact centroid (m/s).
+    velocity: Vector3<f64>,
+    /// Angular velocity of B (rad/s).
+    angvel: Vector3<f64>,
+    /// Reduced mass of the pair for the dashpot (kg).
+    m_eff: f64,
+    /// Barycentric weights of the point of action (FEM triangles only).
+    weights: [f64; 3],
+}
+
+/// The contact of pair `p` by the query of its kind, and its other side; `None` when not in overlap.
+fn contact(w: &World, p: &mut Pair, s: &mut Scratch) -> Option<(ContactGeom, Counterpart)> {
     let ba = &w.bodies[p.a as usize];
     let pa = placed(w, p.a);
-    let (geom, mat_b, v_b, omega_b, m_eff, weights): (
-        Option<ContactGeom>,
-        u32,
-        _,
-        _,
-        f64,
-        [f64; 3],
-    ) = match p.other {
+    match p.other {
         Other::Body(j) => {
             let bb = &w.bodies[j as usize];
-            let pb = placed(w, j);
-            // A pair in overlap last step is clipped directly (the clip finds separation itself); only pairs
-            // that were apart pay for the separating-axis test, which is cheap with the cached axis.
-            let g = if !p.shear.active && separated(&pa, &pb, &mut p.sep) {
-                None
-            } else {
-                poly_poly(&pa, &pb, s)
-            };
-            let m = match (ba.motion, bb.motion) {
+            let g = stone_stone(&pa, &placed(w, j), p.shear.active, &mut p.sep, s)?;
+            let m_eff = match (ba.motion, bb.motion) {
                 (Motion::Free, Motion::Free) => ba.mass * bb.mass / (ba.mass + bb.mass),
                 (Motion::Free, _) => ba.mass,
                 _ => bb.mass,
             };
-            let vb = g
-                .map(|g| bb.point_velocity(&g.centroid))
-                .unwrap_or_default();
-            (g, bb.material, vb, bb.angvel, m, [0.0; 3])
+            let b = Counterpart {
+                material: bb.material,
+                velocity: bb.point_velocity(&g.centroid),
+                angvel: bb.angvel,
+                m_eff,
+                weights: [0.0; 3],
+            };
+            Some((g, b))
         }
         Other::Wall(k) => {
             let wall = &w.walls[k as usize];
-            let inside = wall.point - wall.normal;
-            let g = poly_planes(
-                &pa,
-                &[wall.plane()],
-                inside,
-                NormalRule::Fixed,
-                -wall.normal,
-                s,
-            );
-            (
-                g,
-                wall.material,
-                Vector3::zeros(),
-                Vector3::zeros(),
-                ba.mass,
-                [0.0; 3],
-            )
+            let g = stone_wall(&pa, wall, s)?;
+            let b = Counterpart {
+                material: wall.material,
+                velocity: Vector3::zeros(),
+                angvel: Vector3::zeros(),
+                m_eff: ba.mass,
+                weights: [0.0; 3],
+            };
+            Some((g, b))
         }
         Other::Tri(k) => {
-            let c = w.fem.corners(k as usize);
-            let t = w.fem.thickness[k as usize];
-            let n = triangle_normal(&c);
-            let inside = (c[0] + c[1] + c[2]) / 3.0 - 0.5 * t * n;
-            let (planes, used) = w.fem.clip_planes(k as usize);
-            let g = poly_planes(&pa, &planes[..used], inside, NormalRule::Fixed, -n, s);
-            let (vb, wts) = match g {
-                Some(g) => {
-                    let wts = barycentric_clamped(&c, &g.centroid);
-                    let tri = w.fem.triangles[k as usize];
-                    let v = (0..3)
-                        .map(|i| w.fem.velocities[tri[i] as usize] * wts[i])
-                        .sum::<Vector3<f64>>();
-                    (v, wts)
-                }
-                None => (Vector3::zeros(), [0.0; 3]),
+            let c = stone_prism(&pa, &w.fem.prism(k as usize), s)?;
+            let b = Counterpart {
+                material: w.fem.material,
+                velocity: w.fem.velocity_at(k as usize, &c.weights),
+                angvel: Vector3::zeros(),
+                m_eff: ba.mass,
+                weights: c.weights,
             };
-            (g, w.fem.material, vb, Vector3::zeros(), ba.mass, wts)
+            Some((c.geom, b))
         }
-    };
-    let Some(g) = geom else {
+    }
+}
+
+/// Evaluates one pair: the geometry by the query of its kind, then the law with the pair's own shear history.
+pub fn evaluate(w: &World, p: &mut Pair, s: &mut Scratch) {
+    let Some((g, b)) = contact(w, p, s) else {
         p.shear.active = false;
         p.result = None;
         return;
     };
-    let pm = &w.pair_mat[ba.material as usize * w.n_mat + mat_b as usize];
+    let ba = &w.bodies[p.a as usize];
+    let pm = &w.pair_mat[ba.material as usize * w.n_mat + b.material as usize];
     let kin = RelKin {
-        v_rel: v_b - ba.point_velocity(&g.centroid),
-        omega_sum: ba.angvel + omega_b,
+        v_rel: b.velocity - ba.point_velocity(&g.centroid),
+        omega_sum: ba.angvel + b.angvel,
     };
-    let ContactForce { normal, shear } = volumetric(&g, pm, &kin, m_eff, w.dt, &mut p.shear);
+    let ContactForce { normal, shear } = volumetric(&g, pm, &kin, b.m_eff, w.dt, &mut p.shear);
     p.result = Some(PairResult {
         volume: g.volume,
         centroid: g.centroid,
         normal: g.normal,
         fn_: normal,
         fs: shear,
-        weights,
+        weights: b.weights,
     });
 }
 

@@ -27,6 +27,7 @@ pub mod output;
 pub mod scene;
 pub mod server;
 pub mod single_contact;
+pub mod standalone;
 pub mod stones_file;
 pub mod wall;
 

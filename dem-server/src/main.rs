@@ -5,15 +5,14 @@
 //!   settling) with VTU/PVD/CSV output, a final stones file and checkpoint.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use dem::config::{RunConfig, read_scenario};
-use dem::output::OutputWriter;
+use dem::config::{DemConfig, RunConfig, read_scenario};
 use dem::single_contact::{ContactIn, evaluate};
+use dem::standalone::{self, Progress};
 
 #[derive(Parser)]
 #[command(
@@ -112,110 +111,51 @@ fn simulate(config: &Path, out: &Path, restart: Option<&Path>, quiet: bool) -> R
         .with_context(|| format!("{}: no [run] table (duration or steps)", ctx()))?;
     protocol::threads::worker_pool(dem_cfg.threads, None)
         .map_err(anyhow::Error::msg)?
-        .install(|| simulate_on_pool(config, out, restart, quiet, dem_cfg, run))
+        .install(|| simulate_on_pool(config, out, restart, quiet, &dem_cfg, &run))
 }
 
+/// The standalone run with a progress bar (hidden when `quiet`) and its start and end in the log.
 fn simulate_on_pool(
     config: &Path,
     out: &Path,
     restart: Option<&Path>,
     quiet: bool,
-    dem_cfg: dem::config::DemConfig,
-    run: RunConfig,
+    dem_cfg: &DemConfig,
+    run: &RunConfig,
 ) -> Result<()> {
-    let ctx = || format!("{}", config.display());
-    let base = config.parent().unwrap_or(Path::new("."));
-    let mut scene = match restart {
-        Some(_) => dem_cfg.build(base),
-        None => dem_cfg.build_settled(base).map(|(s, _)| s),
-    }
-    .with_context(ctx)?;
-    if let Some(ck) = restart {
-        let bytes = std::fs::read(ck)
-            .with_context(|| format!("{}: cannot read checkpoint", ck.display()))?;
-        scene
-            .restore_state(&bytes)
-            .with_context(|| format!("{}", ck.display()))?;
-    }
-    if scene.bodies.is_empty() {
-        bail!(
-            "{}: the scene has no stones ([dem.ballast] or stones_file)",
-            ctx()
-        );
-    }
-    let crit = scene.critical_dt();
-    let dt = match run.dt {
-        Some(dt) if dt > 0.0 => {
-            if dt > crit {
-                tracing::warn!(dt, critical = crit, "[run] dt exceeds the critical step");
+    let mut bar = ProgressBar::hidden();
+    let summary = standalone::run(config, dem_cfg, run, out, restart, &mut |p| match p {
+        Progress::Started(plan) => {
+            tracing::info!(
+                stones = plan.stones,
+                dt = plan.dt,
+                critical = plan.critical_dt,
+                steps = plan.steps,
+                margin = plan.margin,
+                "starting"
+            );
+            if !quiet {
+                bar = ProgressBar::new(plan.steps);
             }
-            dt
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            );
         }
-        Some(dt) => bail!("{}: [run] dt = {dt} must be > 0", ctx()),
-        None => run.dt_factor * crit,
-    };
-    let steps = match (run.steps, run.duration) {
-        (Some(n), None) => n,
-        (None, Some(t)) if t > 0.0 => (t / dt).ceil() as u64,
-        _ => bail!(
-            "{}: [run] needs exactly one of 'steps' or 'duration' (> 0)",
-            ctx()
-        ),
-    };
-    let every = match run.output_interval {
-        Some(t) if t > 0.0 => ((t / dt).round() as u64).max(1),
-        Some(t) => bail!("{}: [run] output_interval = {t} must be > 0", ctx()),
-        None => (steps / 20).max(1),
-    };
-    tracing::info!(
-        stones = scene.bodies.len(),
-        dt,
-        critical = crit,
-        steps,
-        margin = scene.margin,
-        "starting"
-    );
-    let mut writer = OutputWriter::new(out)?;
-    writer.write(&scene)?;
-    let bar = if quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(steps)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  ETA {eta}  {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let t0 = Instant::now();
-    for k in 1..=steps {
-        scene.step(dt);
-        if k % every == 0 || k == steps {
-            writer.write(&scene)?;
-            let m = scene.monitors();
-            bar.set_message(format!(
-                "t={:.4}s KE={:.3e}J contacts={}",
-                m.time, m.kinetic_energy, m.n_contacts
-            ));
-            if !m.kinetic_energy.is_finite() {
-                bail!(
-                    "step {k}: kinetic energy is not finite (unstable: dt = {dt} s, critical {crit} s)"
-                );
-            }
-        }
-        if run.checkpoint_every > 0 && k % run.checkpoint_every == 0 {
-            cosim_io::write_atomic(&out.join("checkpoint.bin"), &scene.save_state())?;
-        }
-        bar.inc(1);
-    }
-    bar.finish();
-    let wall = t0.elapsed().as_secs_f64();
-    cosim_io::write_atomic(&out.join("checkpoint.bin"), &scene.save_state())?;
-    dem::stones_file::save(&scene, &out.join("stones.json"))?;
-    let m = scene.monitors();
+        Progress::Output(m) => bar.set_message(format!(
+            "t={:.4}s KE={:.3e}J contacts={}",
+            m.time, m.kinetic_energy, m.n_contacts
+        )),
+        Progress::Stepped { .. } => bar.inc(1),
+        Progress::Finished => bar.finish(),
+    })?;
+    let (steps, wall, m) = (summary.plan.steps, summary.wall_s, summary.monitors);
     tracing::info!(
         steps,
         wall_s = wall,
-        stone_steps_per_s = steps as f64 * scene.bodies.len() as f64 / wall,
+        stone_steps_per_s = steps as f64 * summary.plan.stones as f64 / wall,
         kinetic_energy = m.kinetic_energy,
         contacts = m.n_contacts,
         outside = m.outside,

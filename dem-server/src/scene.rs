@@ -12,7 +12,7 @@ use crate::contact::material::{Material, PairMaterial, combine};
 use crate::dynamics::integrator::advance;
 use crate::dynamics::{Body, Motion};
 use crate::error::{DemError, Result};
-use crate::fem_surface::FemSurface;
+use crate::fem_surface::{DEFAULT_THICKNESS_FACTOR, FemSurface};
 use crate::geom::{Placement, Polyhedron};
 use crate::interaction::{Other, Pair, World, evaluate, merge_pairs};
 use crate::wall::Wall;
@@ -87,7 +87,7 @@ impl Scene {
             materials,
             walls: Vec::new(),
             fem: FemSurface::default(),
-            fem_thickness_factor: 0.5,
+            fem_thickness_factor: DEFAULT_THICKNESS_FACTOR,
             fem_material: 0,
             gravity,
             damping,

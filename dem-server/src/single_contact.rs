@@ -2,17 +2,20 @@
 //!
 //! Input JSON: `{"a": {"vertices": [[x,y,z],…], "young": kn, "poisson": ks_over_kn, "friction_angle": rad},
 //! "b": {…}}`, where b may instead give `"triangle": [[x,y,z]×3]` (a FEM particle with outward normal
-//! (v1−v0)×(v2−v0), extruded against it by `thickness` m, default 0.5·√(2A)). Names follow YADE's PolyhedraMat.
+//! (v1−v0)×(v2−v0), extruded against it by `thickness` m, default the scene's 0.5·√(2A),
+//! [`DEFAULT_THICKNESS_FACTOR`]). The triangle is a free prism (no neighbours to bound it) evaluated by the
+//! scene's query, [`stone_prism`]. Names follow YADE's PolyhedraMat.
 //! The contact is evaluated as a new one: the shear force of a first contact step with no relative motion is 0.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::geometry::{NormalRule, Placed, Scratch, poly_planes, poly_poly};
+use crate::contact::geometry::{Placed, Scratch, poly_poly};
 use crate::contact::law::{RelKin, ShearState, volumetric};
 use crate::contact::material::{Material, combine};
+use crate::contact::stone_prism;
 use crate::error::{DemError, Result};
-use crate::fem_surface::{prism_planes, triangle_normal};
+use crate::fem_surface::{DEFAULT_THICKNESS_FACTOR, Prism, prism_thickness};
 use crate::geom::Polyhedron;
 
 /// One particle of the input.
@@ -103,24 +106,13 @@ pub fn evaluate(input: &ContactIn) -> Result<ContactOut> {
         }
         (Some(t), None) => {
             let c = t.map(Vector3::from);
-            let twice_area = (c[1] - c[0]).cross(&(c[2] - c[0])).norm();
-            if !(twice_area > 0.0) {
-                return Err(DemError::Config("b: the triangle has zero area".into()));
-            }
-            let th = input.b.thickness.unwrap_or(0.5 * twice_area.sqrt());
+            let default_thickness = prism_thickness(&c, DEFAULT_THICKNESS_FACTOR)
+                .ok_or_else(|| DemError::Config("b: the triangle has zero area".into()))?;
+            let th = input.b.thickness.unwrap_or(default_thickness);
             if !(th > 0.0) {
                 return Err(DemError::Config("b: thickness must be > 0".into()));
             }
-            let n = triangle_normal(&c);
-            let inside = (c[0] + c[1] + c[2]) / 3.0 - 0.5 * th * n;
-            poly_planes(
-                &a,
-                &prism_planes(&c, th),
-                inside,
-                NormalRule::Fixed,
-                -n,
-                &mut s,
-            )
+            stone_prism(&a, &Prism::new(c, th), &mut s).map(|c| c.geom)
         }
         _ => {
             let (pb, lb) = poly(&input.b, "b")?;

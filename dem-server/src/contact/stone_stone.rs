@@ -1,0 +1,24 @@
+//! Stone–stone query: the overlap of two placed convex polyhedra.
+
+use super::geometry::{ContactGeom, Placed, Scratch, poly_poly};
+use super::sat::{SepAxis, separated};
+
+/// Contact geometry of stones A and B (world frame): volume, centroid and area of the polyhedron A ∩ B, normal
+/// from A to B by the visible-edge rule ([`poly_poly`]); `None` when they do not overlap.
+///
+/// A pair in overlap at the previous step (`was_in_contact`) is clipped directly (the clip finds separation
+/// itself); a pair that was apart first tries the separating-axis test with its cached axis `sep` (updated),
+/// which is cheap when the pair stays apart.
+pub fn stone_stone(
+    a: &Placed,
+    b: &Placed,
+    was_in_contact: bool,
+    sep: &mut SepAxis,
+    scratch: &mut Scratch,
+) -> Option<ContactGeom> {
+    if !was_in_contact && separated(a, b, sep) {
+        None
+    } else {
+        poly_poly(a, b, scratch)
+    }
+}
