@@ -182,12 +182,16 @@ pub struct RunConfig {
     /// Number of steps; or give `duration`.
     #[serde(default)]
     pub steps: Option<u64>,
-    /// Time step (s). Default: `dt_factor` × the critical step.
+    /// Time step (s), refused above the critical step. Default: `dt_safety` × the critical step.
     #[serde(default)]
     pub dt: Option<f64>,
-    /// Multiplier of the critical step when `dt` is absent. Default 1 (the critical step has its own safety).
+    /// Multiplier of the critical step when `dt` is absent, in (0, 1]. Default 1 (the critical step has its own
+    /// safety).
     #[serde(default = "unit")]
-    pub dt_factor: f64,
+    pub dt_safety: f64,
+    /// The old name of `dt_safety`: refused by the run with a message naming the new key.
+    #[serde(default)]
+    pub dt_factor: Option<toml::Value>,
     /// Steps between VTU/CSV outputs (and after the last), as the FEM's `[run]` and the orchestrator's
     /// `[simulation]` count it. Default: 20 outputs over the run. A float (the old form, in seconds) is refused
     /// by the run with the step count to give instead, see [`OutputInterval`].

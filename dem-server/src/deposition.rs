@@ -254,7 +254,7 @@ fn run_phase(scene: &mut Scene, cfg: &DepositionConfig, dt: f64, duration: f64, 
 /// the same key exists, else settled now and cached. `key_text` must determine the bed completely (the
 /// configuration's canonical text and the content of every file it reads).
 pub fn settled_bed(scene: &mut Scene, cfg: &DepositionConfig, key_text: &str) -> Result<Settled> {
-    let key = protocol::names::fnv1a(format!("bed v{BED_VERSION}\n{key_text}").as_bytes());
+    let key = cosim_util::hash::fnv1a(format!("bed v{BED_VERSION}\n{key_text}").as_bytes());
     let file = cfg
         .cache
         .then(|| cfg.cache_folder())
@@ -366,6 +366,6 @@ pub fn key_of_file(path: &Path) -> Result<String> {
     Ok(format!(
         "file {} {:016x}",
         path.display(),
-        protocol::names::fnv1a(&bytes)
+        cosim_util::hash::fnv1a(&bytes)
     ))
 }

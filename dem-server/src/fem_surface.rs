@@ -117,24 +117,19 @@ impl FemSurface {
     }
 
     /// Moves and reshapes the triangles.
-    pub fn set_kinematics(
-        &mut self,
-        positions: &[[f64; 3]],
-        velocities: &[[f64; 3]],
-    ) -> Result<()> {
+    pub fn set_kinematics(&mut self, kinematics: &[[[f64; 3]; 2]]) -> Result<()> {
         let n = self.positions.len();
-        if positions.len() != n || velocities.len() != n {
+        if kinematics.len() != n {
             return Err(DemError::Size(format!(
-                "FEM kinematics: {} positions and {} velocities for {n} nodes",
-                positions.len(),
-                velocities.len()
+                "FEM kinematics: {} positions and velocities for {n} nodes",
+                kinematics.len()
             )));
         }
-        for (d, s) in self.positions.iter_mut().zip(positions) {
-            *d = Vector3::from(*s);
+        for (d, [x, _]) in self.positions.iter_mut().zip(kinematics) {
+            *d = Vector3::from(*x);
         }
-        for (d, s) in self.velocities.iter_mut().zip(velocities) {
-            *d = Vector3::from(*s);
+        for (d, [_, v]) in self.velocities.iter_mut().zip(kinematics) {
+            *d = Vector3::from(*v);
         }
         Ok(())
     }

@@ -25,7 +25,6 @@ pub mod geom;
 pub mod interaction;
 pub mod output;
 pub mod scene;
-pub mod server;
 pub mod single_contact;
 pub mod standalone;
 pub mod stones_file;

@@ -201,13 +201,10 @@ impl Scene {
         Ok(())
     }
 
-    /// Moves and reshapes the FEM particles.
-    pub fn set_fem_kinematics(
-        &mut self,
-        positions: &[[f64; 3]],
-        velocities: &[[f64; 3]],
-    ) -> Result<()> {
-        self.fem.set_kinematics(positions, velocities)
+    /// Moves and reshapes the FEM particles: `[position (m), velocity (m/s)]` of each FEM node,
+    /// world frame, in the order of [`Scene::set_fem_surface`]'s nodes.
+    pub fn set_fem_kinematics(&mut self, kinematics: &[[[f64; 3]; 2]]) -> Result<()> {
+        self.fem.set_kinematics(kinematics)
     }
 
     /// Force by the stones on each FEM node during the last step (N, world frame).

@@ -103,6 +103,11 @@ pub fn run(
             "[run] checkpoint_every is renamed `checkpoint_interval` (steps)".into(),
         ));
     }
+    if run.dt_factor.is_some() {
+        return Err(scenario(
+            "[run] dt_factor is renamed `dt_safety` (as in [simulation] and the FEM's [run])".into(),
+        ));
+    }
     let base = config.parent().unwrap_or(Path::new("."));
     let mut scene = match restart {
         Some(_) => dem.build(base),
@@ -169,23 +174,15 @@ pub fn run(
     })
 }
 
-/// The step and step count of `run` for `scene`: `dt`, or `dt_factor` × the critical step; `steps`, or
-/// ⌈duration/dt⌉. A `dt` above the critical step is allowed with a warning. Errors are messages about `[run]`.
+/// The step and step count of `run` for `scene` by the shared time-step rules ([`cosim_timestep`]): `dt`,
+/// refused above the critical step as the orchestrator refuses it, or `dt_safety` × the critical step; `steps`,
+/// or the steps that cover `duration`. Errors are messages about `[run]`.
 fn plan(scene: &Scene, run: &RunConfig) -> Result<Plan, String> {
     let crit = scene.critical_dt();
-    let dt = match run.dt {
-        Some(dt) if dt > 0.0 => {
-            if dt > crit {
-                tracing::warn!(dt, critical = crit, "[run] dt exceeds the critical step");
-            }
-            dt
-        }
-        Some(dt) => return Err(format!("[run] dt = {dt} must be > 0")),
-        None => run.dt_factor * crit,
-    };
+    let dt = cosim_timestep::choose_dt(run.dt, crit, run.dt_safety).map_err(|e| format!("[run] {e}"))?;
     let steps = match (run.steps, run.duration) {
         (Some(n), None) => n,
-        (None, Some(t)) if t > 0.0 => (t / dt).ceil() as u64,
+        (None, Some(t)) if t > 0.0 => cosim_timestep::steps_in(t, dt),
         _ => return Err("[run] needs exactly one of 'steps' or 'duration' (> 0)".into()),
     };
     Ok(Plan {

@@ -51,7 +51,8 @@ fn nodal_forces_sum_to_contact_forces() {
     let vel: Vec<[f64; 3]> = (0..nodes.len())
         .map(|_| [r.random_range(-0.1..0.1), r.random_range(-0.1..0.1), 0.0])
         .collect();
-    s.set_fem_kinematics(&nodes, &vel).unwrap();
+    let kin: Vec<[[f64; 3]; 2]> = nodes.iter().zip(&vel).map(|(x, v)| [*x, *v]).collect();
+    s.set_fem_kinematics(&kin).unwrap();
     for k in 0..12 {
         let (p, _) = dem::ballast::generator::random_stone(&mut r, 0.04, 0.7, 0.65).unwrap();
         let c = Vector3::new(
@@ -166,8 +167,11 @@ fn triangles_follow_received_positions() {
         s.pairs.iter().all(|p| p.result.is_none()),
         "1 mm gap: no contact"
     );
-    let lifted: Vec<[f64; 3]> = nodes.iter().map(|p| [p[0], p[1], 2e-3]).collect();
-    s.set_fem_kinematics(&lifted, &[[0.0; 3]; 3]).unwrap();
+    let lifted: Vec<[[f64; 3]; 2]> = nodes
+        .iter()
+        .map(|p| [[p[0], p[1], 2e-3], [0.0; 3]])
+        .collect();
+    s.set_fem_kinematics(&lifted).unwrap();
     s.compute_contacts(1e-5);
     let r = s
         .pairs

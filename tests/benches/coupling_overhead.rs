@@ -84,8 +84,8 @@ struct InProcess {
     model: fem::Model,
     /// The coupling forces on the interface nodes, the model's nodal loads.
     loads: fem::NodalLoads,
-    positions: Vec<[f64; 3]>,
-    velocities: Vec<[f64; 3]>,
+    /// `[position, velocity]` of each interface node, as exchanged.
+    kinematics: Vec<[[f64; 3]; 2]>,
 }
 
 impl InProcess {
@@ -97,14 +97,16 @@ impl InProcess {
         self.scene
             .fem_nodal_forces(&mut self.loads.forces)
             .expect("forces");
-        self.model.set_nodal_loads(&self.loads).expect("forces");
+        self.model
+            .set_nodal_forces(&self.loads.forces)
+            .expect("forces");
         let t = Instant::now();
         self.model.step(dt);
         let fem = t.elapsed();
         self.model
-            .node_kinematics(&self.loads.nodes, &mut self.positions, &mut self.velocities);
+            .node_kinematics(&self.loads.nodes, &mut self.kinematics);
         self.scene
-            .set_fem_kinematics(&self.positions, &self.velocities)
+            .set_fem_kinematics(&self.kinematics)
             .expect("kinematics");
         (dem, fem)
     }
@@ -120,9 +122,9 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
     let interface = fem::Interface::new(model.mesh(), &fem_cfg.interface).expect("interface");
     let loads = fem::NodalLoads::zero(interface.nodes.clone());
     model.set_nodal_loads(&loads).expect("interface nodes");
-    let n = interface.len();
-    let (mut positions, mut velocities) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
-    model.node_kinematics(&interface.nodes, &mut positions, &mut velocities);
+    let mut kinematics = vec![[[0.0; 3]; 2]; interface.len()];
+    model.node_kinematics(&interface.nodes, &mut kinematics);
+    let positions: Vec<[f64; 3]> = kinematics.iter().map(|[x, _]| *x).collect();
     let dem_file = dem::config::read_scenario(scenario).expect("dem scenario");
     let dem_cfg = dem_file.dem.expect("[dem]");
     let pool = cosim_util::threads::worker_pool(None, None).expect("pool");
@@ -140,8 +142,7 @@ fn problem(c: &mut Criterion, group: &str, scenario: &Path) -> Option<String> {
         scene,
         model,
         loads,
-        positions,
-        velocities,
+        kinematics,
     };
     let text = std::fs::read_to_string(scenario).expect("scenario");
     let cache = cache_dir();

@@ -1,5 +1,5 @@
-//! The DEM as a coupling participant: a thin adapter of [`Scene`] to
-//! [`protocol::driver::DemSolver`]. The protocol loop itself lives in the `protocol` crate.
+//! The DEM as a coupling participant: a thin adapter of [`dem::Scene`] to the protocol's
+//! [`DemSolver`] / [`DemRunning`]. The protocol loop itself lives in the `protocol` crate.
 //!
 //! Outputs go to the participant's `--out` folder: `stones.pvd`, `contacts.pvd` and their VTU
 //! frames on the steps the orchestrator flags, `monitors.csv` every step. A checkpoint is
@@ -8,15 +8,16 @@
 
 use std::path::{Path, PathBuf};
 
-use protocol::data::Interface;
-use protocol::driver::{DemSetup, DemSolver, SetupInfo, SolverError, StepInfo};
-use protocol::{FailCode, Kinematics, Vec3};
-
-use crate::config::read_scenario;
-use crate::deposition::place_under;
-use crate::error::DemError;
-use crate::output::OutputWriter;
-use crate::scene::{Monitors, Scene};
+use dem::config::read_scenario;
+use dem::deposition::place_under;
+use dem::error::DemError;
+use dem::output::OutputWriter;
+use dem::scene::{Monitors, Scene};
+use protocol::FailCode;
+use protocol::participant::Interface;
+use protocol::participant::driver::{
+    self, DemRunning, DemSetup, DemSolver, Running, SetupInfo, SolverError, StepInfo,
+};
 
 /// File name of the DEM's part of a coupled checkpoint.
 pub const CHECKPOINT_FILE: &str = "dem.ckpt";
@@ -32,17 +33,18 @@ const MONITORS: [&str; 7] = [
     "outside",
 ];
 
-/// The DEM participant's state.
+/// The DEM participant before Setup: where its configuration is and where its outputs go.
 pub struct DemParticipant {
     config: PathBuf,
     out: PathBuf,
-    scene: Option<Scene>,
-    writer: Option<OutputWriter>,
-    positions: Vec<[f64; 3]>,
-    velocities: Vec<[f64; 3]>,
-    forces: Vec<[f64; 3]>,
+}
+
+/// The DEM participant after Setup.
+pub struct RunningDem {
+    scene: Scene,
+    writer: OutputWriter,
     /// Monitors of the last step (computed once per step: they walk every body).
-    last: Option<Monitors>,
+    last: Monitors,
 }
 
 /// Setup errors: bad or missing input (keys, stone files, degenerate stones) is a configuration
@@ -62,18 +64,18 @@ impl DemParticipant {
         DemParticipant {
             config: config.to_path_buf(),
             out: out.to_path_buf(),
-            scene: None,
-            writer: None,
-            positions: Vec::new(),
-            velocities: Vec::new(),
-            forces: Vec::new(),
-            last: None,
         }
     }
 }
 
 impl DemSolver for DemParticipant {
-    fn setup(&mut self, info: &SetupInfo, interface: &Interface) -> Result<DemSetup, SolverError> {
+    type Running = RunningDem;
+
+    fn setup(
+        &mut self,
+        info: &SetupInfo,
+        interface: &Interface,
+    ) -> Result<(DemSetup, RunningDem), SolverError> {
         let file = read_scenario(&self.config).map_err(setup_error)?;
         let cfg = file.dem.ok_or_else(|| {
             SolverError::new(
@@ -95,7 +97,7 @@ impl DemSolver for DemParticipant {
         match &info.restore_from {
             Some(dir) => {
                 let path = dir.join(CHECKPOINT_FILE);
-                let bytes = protocol::driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
+                let bytes = driver::read_checkpoint(dir, CHECKPOINT_FILE)?;
                 scene.restore_state(&bytes).map_err(|e| {
                     SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
                 })?;
@@ -122,10 +124,6 @@ impl DemSolver for DemParticipant {
                 w
             }
         };
-        let n = interface.nodes.len();
-        self.positions = vec![[0.0; 3]; n];
-        self.velocities = vec![[0.0; 3]; n];
-        self.forces = vec![[0.0; 3]; n];
         let setup = DemSetup {
             critical_dt: scene.critical_dt(),
             monitor_names: MONITORS.iter().map(|s| s.to_string()).collect(),
@@ -136,31 +134,25 @@ impl DemSolver for DemParticipant {
             critical_dt = setup.critical_dt,
             "dem ready"
         );
-        self.scene = Some(scene);
-        self.writer = Some(writer);
-        Ok(setup)
+        let last = scene.monitors();
+        Ok((
+            setup,
+            RunningDem {
+                scene,
+                writer,
+                last,
+            },
+        ))
     }
+}
 
-    fn step(&mut self, s: &StepInfo, kinematics: &[Kinematics]) -> Result<(), SolverError> {
-        let (Some(scene), Some(writer)) = (self.scene.as_mut(), self.writer.as_mut()) else {
-            return Err(SolverError::new(FailCode::Protocol, "Step before Setup"));
-        };
-        for ((p, v), k) in self
-            .positions
-            .iter_mut()
-            .zip(&mut self.velocities)
-            .zip(kinematics)
-        {
-            *p = k.position;
-            *v = k.velocity;
-        }
+impl DemRunning for RunningDem {
+    fn step(&mut self, s: &StepInfo, kinematics: &[[[f64; 3]; 2]]) -> Result<(), SolverError> {
+        let scene = &mut self.scene;
         scene
-            .set_fem_kinematics(&self.positions, &self.velocities)
+            .set_fem_kinematics(kinematics)
             .map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
         scene.step(s.dt);
-        scene
-            .fem_nodal_forces(&mut self.forces)
-            .map_err(|e| SolverError::new(FailCode::Internal, e.to_string()))?;
         let m = scene.monitors();
         if !(m.kinetic_energy.is_finite() && m.fem_force.iter().all(|f| f.is_finite())) {
             return Err(SolverError::new(
@@ -171,28 +163,25 @@ impl DemSolver for DemParticipant {
                 ),
             ));
         }
-        self.last = Some(m);
+        self.last = m;
         let r = if s.output {
-            writer.write(scene)
+            self.writer.write(scene)
         } else {
-            writer.monitor_row_of(scene, &m)
+            self.writer.monitor_row_of(scene, &m)
         };
         r.map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
     }
 
-    fn forces(&self, out: &mut [Vec3]) {
-        for (o, f) in out.iter_mut().zip(&self.forces) {
-            o.v = *f;
-        }
+    fn forces(&self, out: &mut [[f64; 3]]) -> Result<(), SolverError> {
+        self.scene
+            .fem_nodal_forces(out)
+            .map_err(|e| SolverError::new(FailCode::Internal, e.to_string()))
     }
+}
 
+impl Running for RunningDem {
     fn monitors(&self) -> Vec<f64> {
-        let Some(m) = self
-            .last
-            .or_else(|| self.scene.as_ref().map(Scene::monitors))
-        else {
-            return Vec::new();
-        };
+        let m = &self.last;
         vec![
             m.fem_force.x,
             m.fem_force.y,
@@ -205,11 +194,7 @@ impl DemSolver for DemParticipant {
     }
 
     fn checkpoint(&mut self, _step: u64, dir: &Path) -> Result<(), SolverError> {
-        let scene = self
-            .scene
-            .as_ref()
-            .ok_or_else(|| SolverError::new(FailCode::Protocol, "Checkpoint before Setup"))?;
-        protocol::driver::write_checkpoint(dir, CHECKPOINT_FILE, &scene.save_state())
+        driver::write_checkpoint(dir, CHECKPOINT_FILE, &self.scene.save_state())
     }
 
     fn finish(&mut self) -> Result<(), SolverError> {

@@ -3,6 +3,9 @@
 //! * `dem-server contact FILE.json` — one contact between two particles, printed as JSON.
 //! * `dem-server simulate CONFIG.toml --out DIR [--restart CHECKPOINT]` — a standalone DEM run (deposition,
 //!   settling) with VTU/PVD/CSV output, a final stones file and checkpoint.
+//! * participant mode (`--run --role dem --config --out`, or `--check`): the adapter in [`participant`].
+
+mod participant;
 
 use std::path::{Path, PathBuf};
 
@@ -26,7 +29,7 @@ struct Cli {
     cmd: Option<Cmd>,
     /// Participant mode, as the orchestrator starts it (protocol/PROTOCOL.md §1).
     #[command(flatten)]
-    participant: protocol::cli::ParticipantArgs,
+    participant: protocol::participant::cli::ParticipantArgs,
 }
 
 #[derive(Subcommand)]
@@ -109,7 +112,7 @@ fn simulate(config: &Path, out: &Path, restart: Option<&Path>, quiet: bool) -> R
     let run: RunConfig = file
         .run
         .with_context(|| format!("{}: no [run] table (duration or steps)", ctx()))?;
-    protocol::threads::worker_pool(dem_cfg.threads, None)
+    cosim_util::threads::worker_pool(dem_cfg.threads, None)
         .map_err(anyhow::Error::msg)?
         .install(|| simulate_on_pool(config, out, restart, quiet, &dem_cfg, &run))
 }
@@ -165,8 +168,8 @@ fn simulate_on_pool(
 }
 
 /// Participant mode: `--run ID --role dem --config SCENARIO --out DIR`, or `--check`.
-fn participant(args: &protocol::cli::ParticipantArgs) -> Result<()> {
-    use protocol::cli::Mode;
+fn participant(args: &protocol::participant::cli::ParticipantArgs) -> Result<()> {
+    use protocol::participant::cli::Mode;
     if !args.given() {
         bail!(
             "give a subcommand (see --help), or the participant arguments --run/--role/--config/--out"
@@ -198,9 +201,9 @@ fn participant(args: &protocol::cli::ParticipantArgs) -> Result<()> {
                 .ok()
                 .and_then(|f| f.dem)
                 .and_then(|d| d.threads);
-            let mut solver = dem::server::DemParticipant::new(&config, &out);
-            protocol::threads::run_participant(threads, || {
-                protocol::driver::run_dem(&run, &announce, &mut solver)
+            let mut solver = participant::DemParticipant::new(&config, &out);
+            cosim_util::threads::run_participant(threads, || {
+                protocol::participant::driver::run_dem(&run, &announce, &mut solver)
             })
             .map_err(anyhow::Error::msg)?
             .map_err(|e| anyhow::anyhow!("{e}"))
