@@ -105,7 +105,8 @@ pub fn run(
     }
     if run.dt_factor.is_some() {
         return Err(scenario(
-            "[run] dt_factor is renamed `dt_safety` (as in [simulation] and the FEM's [run])".into(),
+            "[run] dt_factor is renamed `dt_safety` (as in [simulation] and the FEM's [run])"
+                .into(),
         ));
     }
     let base = config.parent().unwrap_or(Path::new("."));
@@ -179,7 +180,8 @@ pub fn run(
 /// or the steps that cover `duration`. Errors are messages about `[run]`.
 fn plan(scene: &Scene, run: &RunConfig) -> Result<Plan, String> {
     let crit = scene.critical_dt();
-    let dt = cosim_timestep::choose_dt(run.dt, crit, run.dt_safety).map_err(|e| format!("[run] {e}"))?;
+    let dt =
+        cosim_timestep::choose_dt(run.dt, crit, run.dt_safety).map_err(|e| format!("[run] {e}"))?;
     let steps = match (run.steps, run.duration) {
         (Some(n), None) => n,
         (None, Some(t)) if t > 0.0 => cosim_timestep::steps_in(t, dt),

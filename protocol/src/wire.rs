@@ -73,9 +73,7 @@ impl Kinematics {
     /// [`Kinematics::as_pairs`] for writing.
     pub fn as_pairs_mut(s: &mut [Kinematics]) -> &mut [[[f64; 3]; 2]] {
         // SAFETY: as in `as_pairs`; the exclusive borrow of `s` moves to the result.
-        unsafe {
-            std::slice::from_raw_parts_mut(s.as_mut_ptr().cast::<[[f64; 3]; 2]>(), s.len())
-        }
+        unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr().cast::<[[f64; 3]; 2]>(), s.len()) }
     }
 }
 

@@ -47,8 +47,8 @@ fn round(c: &mut Criterion) {
 }
 
 fn exchange(c: &mut Criterion) {
-    use protocol::participant::links::{DemLink, FemLink};
     use protocol::participant::Participant;
+    use protocol::participant::links::{DemLink, FemLink};
     let mut g = c.benchmark_group("exchange");
     for nodes in [1usize, 10_000, 100_000] {
         let run = RunId::new(&format!("bench-x-{}-{nodes}", std::process::id())).unwrap();

@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use crate::participant::links::{DemLink, FemLink, Interface};
 use crate::participant::connection::{Announce, Participant};
+use crate::participant::links::{DemLink, FemLink, Interface};
 use crate::scheme;
 use crate::{
     Command, CommandKind, Error, FLAG_OUTPUT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId,
@@ -207,8 +207,7 @@ trait Seat {
     type Running: Running;
     /// The Setup exchange around the solver's setup; returns the running solver and what Ready
     /// reports (critical step, monitor names).
-    fn setup(&mut self, info: &SetupInfo)
-    -> Result<(Self::Running, f64, Vec<String>), LoopError>;
+    fn setup(&mut self, info: &SetupInfo) -> Result<(Self::Running, f64, Vec<String>), LoopError>;
     /// One step: take the peer's data, step the solver, publish this role's data. Returns when
     /// the solver started and ended (for the timing).
     fn step(
@@ -229,7 +228,8 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
 
     fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, f64, Vec<String>), LoopError> {
         let (setup, running) = self.solver.setup(info)?;
-        self.link.publish_interface(&setup.nodes, &setup.triangles)?;
+        self.link
+            .publish_interface(&setup.nodes, &setup.triangles)?;
         self.link
             .publish_kinematics(info.first_step, info.start_time, |o| {
                 running.kinematics(Kinematics::as_pairs_mut(o))
@@ -252,9 +252,10 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
         let t2 = Instant::now();
         drop(forces);
         // The solver writes the kinematics straight into shared memory.
-        self.link.publish_kinematics(s.step + 1, s.time + s.dt, |o| {
-            running.kinematics(Kinematics::as_pairs_mut(o))
-        })?;
+        self.link
+            .publish_kinematics(s.step + 1, s.time + s.dt, |o| {
+                running.kinematics(Kinematics::as_pairs_mut(o))
+            })?;
         Ok((t1, t2))
     }
 }

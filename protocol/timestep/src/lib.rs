@@ -99,8 +99,14 @@ mod tests {
             choose_dt(None, 0.0, 0.9),
             Err(DtError::CriticalNotPositive(0.0))
         );
-        assert_eq!(choose_dt(Some(0.0), 1.0, 0.9), Err(DtError::NotPositive(0.0)));
-        assert_eq!(choose_dt(Some(-1.0), 1.0, 0.9), Err(DtError::NotPositive(-1.0)));
+        assert_eq!(
+            choose_dt(Some(0.0), 1.0, 0.9),
+            Err(DtError::NotPositive(0.0))
+        );
+        assert_eq!(
+            choose_dt(Some(-1.0), 1.0, 0.9),
+            Err(DtError::NotPositive(-1.0))
+        );
         assert!(matches!(
             choose_dt(Some(f64::NAN), 1.0, 0.9),
             Err(DtError::NotPositive(_))

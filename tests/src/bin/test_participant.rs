@@ -27,8 +27,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::Parser;
 use e2e_tests::{monotonic_ns, reference_node, test_force, test_kinematics};
-use protocol::participant::cli::{Mode, ParticipantArgs};
 use protocol::participant::Announce;
+use protocol::participant::cli::{Mode, ParticipantArgs};
 use protocol::participant::driver::{
     self, DemRunning, DemSetup, DemSolver, FemRunning, FemSetup, FemSolver, Running, SetupInfo,
     SolverError, StepInfo,
@@ -469,7 +469,13 @@ impl DemRunning for Test {
         {
             let (x, v) = test_kinematics(s.step, i);
             if k[0] != x || k[1] != v {
-                return Err(Self::mismatch("kinematics", s.step, i, (k[0], k[1]), (x, v)));
+                return Err(Self::mismatch(
+                    "kinematics",
+                    s.step,
+                    i,
+                    (k[0], k[1]),
+                    (x, v),
+                ));
             }
             self.checksum += x[0] + v[2];
         }
