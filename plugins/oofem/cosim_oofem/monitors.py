@@ -1,5 +1,5 @@
 """The monitors of each Done status and their CSV history (``monitors.csv`` in the output
-folder), with the names and meanings of the Rust FEM's (fem-server/src/server.rs, in its order): the
+folder), with the names and meanings of the Rust FEM's (fem-server/bin/src/participant.rs, in its order): the
 mean displacement (m) of each set named in ``fem.output.displacement`` as ``<set>_ux, _uy, _uz``,
 then the total external load (N: gravity, nodal and surface loads at the time t_{n+1} reached,
 plus the coupling forces of the step, over all nodes) ``fext_x, fext_y, fext_z``, the kinetic
