@@ -2,7 +2,8 @@
 //!
 //! Everything here writes files so that a run that dies at any moment leaves valid files behind:
 //! whole files are written to a temporary sibling and renamed into place ([`write_atomic`]), and
-//! append-only series ([`csv::CsvSeries`]) flush after every row.
+//! append-only series ([`csv::CsvSeries`]) flush after every row. [`csv::CsvTable`] reads such a
+//! series back.
 
 pub mod csv;
 pub mod pvd;
@@ -12,7 +13,7 @@ mod atomic;
 
 pub use atomic::write_atomic;
 
-/// Errors of the output writers; each names the file it concerns.
+/// Errors of the writers and of the CSV reader; each names the file it concerns.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error("cannot write {path}: {source}")]
@@ -20,6 +21,19 @@ pub enum Error {
         path: std::path::PathBuf,
         #[source]
         source: std::io::Error,
+    },
+    #[error("cannot read {path}: {source}")]
+    Read {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// A malformed line of a file being read (`line` counts from 1).
+    #[error("{path}:{line}: {message}")]
+    Parse {
+        path: std::path::PathBuf,
+        line: usize,
+        message: String,
     },
     #[error("{path}: {message}")]
     Invalid {

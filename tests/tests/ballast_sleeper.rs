@@ -52,7 +52,7 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
     }
     let r = start_with_files("bsq", &text, &[]).wait(Duration::from_secs(900));
     r.assert_code(0);
-    let csv = r.read("monitors.csv");
+    let csv = r.csv("monitors.csv");
     assert_monitors_finite(&csv);
     let time = csv_column(&csv, "time");
     let uz = csv_column(&csv, "fem.zmax_uz");
@@ -87,18 +87,13 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
 
     let cycles = r.read("cycles.csv");
     assert_eq!(cycles.lines().count(), 3, "cycles.csv:\n{cycles}");
-    for line in cycles.lines().skip(1) {
-        assert!(
-            line.split(',')
-                .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite))
-        );
+    for row in &r.csv("cycles.csv").rows {
+        assert!(row.iter().all(|v| v.is_finite()), "cycles.csv: {row:?}");
     }
-    let history = r.read("fem/fem_history.csv");
-    for line in history.lines().skip(1) {
+    for row in &r.csv("fem/fem_history.csv").rows {
         assert!(
-            line.split(',')
-                .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)),
-            "fem_history.csv: {line}"
+            row.iter().all(|v| v.is_finite()),
+            "fem_history.csv: {row:?}"
         );
     }
     assert!(r.read("summary.txt").contains("cycles_completed = 2"));

@@ -27,7 +27,7 @@ fn run_drop(tag: &str, replace: &[(&str, &str)]) -> Run {
 /// from the DEM's `max_speed`, signs known: down before, up after); the block's is the sum of the
 /// coupling load the FEM applied, -sum(fext_z) dt.
 fn impulses(r: &Run) -> (f64, f64) {
-    let csv = r.read("monitors.csv");
+    let csv = r.csv("monitors.csv");
     let (time, contacts) = (csv_column(&csv, "time"), csv_column(&csv, "dem.contacts"));
     let (speed, fz) = (
         csv_column(&csv, "dem.max_speed"),
@@ -75,7 +75,7 @@ fn impulse_lost_by_the_stone_is_received_by_the_block() {
 #[test]
 fn base_reaction_equals_the_stone_weight_at_rest() {
     let r = run_drop("dob-rest", &[("duration = 0.15 ", "duration = 0.2 ")]);
-    let rz = csv_column(&r.read("fem/fem_history.csv"), "zmin_rz");
+    let rz = csv_column(&r.csv("fem/fem_history.csv"), "zmin_rz");
     let weight = STONE_MASS * G;
     let last = *rz.last().unwrap();
     assert!(
@@ -102,7 +102,7 @@ fn serial_and_parallel_schemes_agree_within_the_lag() {
     let (_, js) = impulses(&s);
     let (_, jp) = impulses(&p);
     let dt = {
-        let t = csv_column(&s.read("monitors.csv"), "time");
+        let t = csv_column(&s.csv("monitors.csv"), "time");
         t[1] - t[0]
     };
     let tc = std::f64::consts::PI * (STONE_MASS / (1e10 * 0.05 * 0.05)).sqrt();

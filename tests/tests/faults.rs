@@ -28,16 +28,9 @@ fn start_drop(tag: &str) -> Running {
 /// Every 100-step checkpoint must be complete and every CSV must parse after a crash.
 fn assert_outputs_readable(r: &Run) {
     for f in ["monitors.csv", "dem/monitors.csv"] {
-        let text = r.read(f);
-        let mut lines = text.lines();
-        let n = lines.next().unwrap().split(',').count();
-        for l in lines {
-            assert_eq!(l.split(',').count(), n, "{f}: ragged row {l:?}");
-            assert!(
-                l.split(',').all(|v| v.parse::<f64>().is_ok()),
-                "{f}: bad row {l:?}"
-            );
-        }
+        // The reader panics, naming the file and line, on a ragged row or a value that is not a
+        // number.
+        r.csv(f);
     }
     for pvd in ["fem/fem.pvd", "dem/stones.pvd"] {
         let text = r.read(pvd);

@@ -39,18 +39,12 @@ interface = {{ surfaces = ["xmax"] }}
 fn forces_arrive_on_the_interface_nodes() {
     let r = run("fem-serial", &bar("steps = 50", ""));
     r.assert_code(0);
-    let csv = r.read("monitors.csv");
+    let csv = r.csv("monitors.csv");
     let fz = csv_column(&csv, "fem.fext_z");
     assert_eq!(fz.len(), 50);
     assert!(fz.iter().all(|&f| f == -18.0), "{fz:?}");
-    let kin = r.read("dem/kinematics.csv");
-    let first: Vec<f64> = kin
-        .lines()
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let kin = r.csv_rows("dem/kinematics.csv");
+    let first = &kin.rows[0];
     // step, time, then x y z vx vy vz per node.
     assert_eq!(first.len(), 2 + 9 * 6);
     for node in 0..9 {
@@ -62,13 +56,7 @@ fn forces_arrive_on_the_interface_nodes() {
         assert_eq!(&first[2 + node * 6 + 3..2 + node * 6 + 6], &[0.0, 0.0, 0.0]);
     }
     // The end face moves down under the downward push (after 50 steps, ~0.7 ms).
-    let last: Vec<f64> = kin
-        .lines()
-        .last()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let last = kin.rows.last().unwrap();
     assert!((0..9).all(|n| last[2 + n * 6 + 2] < first[2 + n * 6 + 2]));
     r.assert_clean();
 }
@@ -82,7 +70,7 @@ fn parallel_scheme_lags_the_forces_by_one_step() {
         &bar("steps = 20\nscheme = \"parallel\"", ""),
     );
     r.assert_code(0);
-    let fz = csv_column(&r.read("monitors.csv"), "fem.fext_z");
+    let fz = csv_column(&r.csv("monitors.csv"), "fem.fext_z");
     assert_eq!(fz[0], 0.0);
     assert!(fz[1..].iter().all(|&f| f == -18.0), "{fz:?}");
     r.assert_clean();

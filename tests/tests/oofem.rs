@@ -17,6 +17,7 @@ use std::sync::OnceLock;
 use std::time::Duration;
 
 use common::*;
+use fem::mesh::{Mesh, tet_volume};
 
 /// A file of the plugin folder.
 fn plugin(rel: &str) -> String {
@@ -68,15 +69,17 @@ fn scenario(sim: &str, force: [f64; 3], fem: &str) -> String {
     )
 }
 
-// ---- a structured tetrahedral box mesh, written as Gmsh 2.2 or 4.1 ---------------------------
+// ---- a structured tetrahedral box mesh (the FEM's own mesher), written as Gmsh 2.2 or 4.1 ----
 
-/// Box [0, size] cut into n[0] x n[1] x n[2] cubes of 6 tets each (Kuhn split along the main
-/// diagonal), with the boundary faces of each side as surfaces `xmin` ... `zmax`.
-struct BoxMesh {
-    nodes: Vec<[f64; 3]>,
-    tets: Vec<[usize; 4]>,
-    /// Outward boundary triangles of each side.
-    sides: Vec<(&'static str, Vec<[usize; 3]>)>,
+/// Box [0, size] cut into n[0] x n[1] x n[2] cubes of 6 tets each (`fem`'s Kuhn split), with the
+/// boundary faces of each side as surfaces `xmin` ... `zmax`.
+fn box_mesh(size: [f64; 3], n: [usize; 3]) -> Mesh {
+    fem::mesh::boxmesh::box_mesh([0.0; 3], size, n).expect("box mesh")
+}
+
+/// The mesh as Gmsh 2.2 ASCII (`fem`'s writer).
+fn msh22(mesh: &Mesh) -> String {
+    fem::mesh::gmsh_write::msh22_text(mesh)
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -93,207 +96,93 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-impl BoxMesh {
-    fn new(size: [f64; 3], n: [usize; 3]) -> BoxMesh {
-        let id = |i: usize, j: usize, k: usize| i + (n[0] + 1) * (j + (n[1] + 1) * k);
-        let mut nodes = Vec::new();
-        for k in 0..=n[2] {
-            for j in 0..=n[1] {
-                for i in 0..=n[0] {
-                    nodes.push([
-                        size[0] * i as f64 / n[0] as f64,
-                        size[1] * j as f64 / n[1] as f64,
-                        size[2] * k as f64 / n[2] as f64,
-                    ]);
-                }
-            }
-        }
-        let mut tets = Vec::new();
-        for k in 0..n[2] {
-            for j in 0..n[1] {
-                for i in 0..n[0] {
-                    // corner c[a + 2b + 4d] at (i + a, j + b, k + d)
-                    let c: Vec<usize> = (0..8)
-                        .map(|m| id(i + (m & 1), j + ((m >> 1) & 1), k + ((m >> 2) & 1)))
-                        .collect();
-                    for (p, q) in [(1, 3), (3, 2), (2, 6), (6, 4), (4, 5), (5, 1)] {
-                        let mut t = [c[0], c[p], c[q], c[7]];
-                        if Self::volume_of(&nodes, t) < 0.0 {
-                            t.swap(2, 3);
-                        }
-                        tets.push(t);
-                    }
-                }
-            }
-        }
-        // Boundary faces: faces of exactly one tet, outward for a positive tet (a, b, c, d).
-        let mut count: HashMap<[usize; 3], (usize, [usize; 3])> = HashMap::new();
-        let mut order = Vec::new();
-        for &[a, b, c, d] in &tets {
-            for f in [[a, c, b], [a, b, d], [b, c, d], [a, d, c]] {
-                let mut key = f;
-                key.sort_unstable();
-                let e = count.entry(key).or_insert((0, f));
-                if e.0 == 0 {
-                    order.push(key);
-                }
-                e.0 += 1;
-            }
-        }
-        let boundary: Vec<[usize; 3]> = order
-            .iter()
-            .filter_map(|k| match count[k] {
-                (1, f) => Some(f),
-                _ => None,
-            })
-            .collect();
-        let mut sides = Vec::new();
-        for (name, axis, value) in [
-            ("xmin", 0, 0.0),
-            ("xmax", 0, size[0]),
-            ("ymin", 1, 0.0),
-            ("ymax", 1, size[1]),
-            ("zmin", 2, 0.0),
-            ("zmax", 2, size[2]),
-        ] {
-            let on = |i: usize| (nodes[i][axis] - value).abs() < 1e-12;
-            let tris = boundary
-                .iter()
-                .copied()
-                .filter(|f| f.iter().all(|&i| on(i)))
-                .collect();
-            sides.push((name, tris));
-        }
-        BoxMesh { nodes, tets, sides }
-    }
+/// Signed volume of tet `t` of the mesh (m^3).
+fn volume_of(mesh: &Mesh, t: [u32; 4]) -> f64 {
+    let p = t.map(|i| mesh.nodes[i as usize]);
+    tet_volume(p[0], p[1], p[2], p[3])
+}
 
-    fn volume_of(nodes: &[[f64; 3]], t: [usize; 4]) -> f64 {
-        let p = t.map(|i| nodes[i]);
-        dot(cross(sub(p[1], p[0]), sub(p[2], p[0])), sub(p[3], p[0])) / 6.0
-    }
-
-    /// Lumped nodal masses rho V / 4 summed over each node's tets (kg).
-    fn lumped_masses(&self, density: f64) -> Vec<f64> {
-        let mut m = vec![0.0; self.nodes.len()];
-        for &t in &self.tets {
-            let v = Self::volume_of(&self.nodes, t);
-            for i in t {
-                m[i] += density * v / 4.0;
-            }
+/// Lumped nodal masses rho V / 4 summed over each node's tets (kg).
+fn lumped_masses(mesh: &Mesh, density: f64) -> Vec<f64> {
+    let mut m = vec![0.0; mesh.nodes.len()];
+    for &t in &mesh.tets {
+        let v = volume_of(mesh, t);
+        for i in t {
+            m[i as usize] += density * v / 4.0;
         }
-        m
     }
+    m
+}
 
-    fn side(&self, name: &str) -> &[[usize; 3]] {
-        &self.sides.iter().find(|s| s.0 == name).expect("side").1
+/// Interface nodes as the FEM numbers them: the nodes of the chosen boundary surfaces (all if
+/// `sides` is empty), in ascending mesh order.
+fn interface_nodes(mesh: &Mesh, sides: &[&str]) -> Vec<usize> {
+    let mut v: Vec<usize> = mesh
+        .surfaces
+        .iter()
+        .filter(|(name, _)| sides.is_empty() || sides.contains(&name.as_str()))
+        .flat_map(|(_, tris)| tris.iter().flatten().map(|&i| i as usize))
+        .collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+/// Gmsh 4.1 ASCII, numbered as [`msh22`]: one surface entity per named surface (physical tags
+/// 1.. in name order), one volume entity (the next tag) holding the tets. The OOFEM participant
+/// reads both formats; these tests are what feeds it 4.1. (`fem` writes only 2.2.)
+fn msh41(mesh: &Mesh) -> String {
+    let ns = mesh.surfaces.len();
+    let vol = ns + 1;
+    let mut s = format!("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n{vol}\n");
+    for (k, name) in mesh.surfaces.keys().enumerate() {
+        s += &format!("2 {} \"{name}\"\n", k + 1);
     }
-
-    /// Interface nodes as the FEM numbers them: the nodes of the chosen boundary triangles, in
-    /// ascending mesh order.
-    fn interface_nodes(&self, sides: &[&str]) -> Vec<usize> {
-        let mut v: Vec<usize> = self
-            .sides
-            .iter()
-            .filter(|s| sides.is_empty() || sides.contains(&s.0))
-            .flat_map(|s| s.1.iter().flatten().copied())
-            .collect();
-        v.sort_unstable();
-        v.dedup();
-        v
+    s += &format!("3 {vol} \"volume\"\n$EndPhysicalNames\n$Entities\n0 0 {ns} 1\n");
+    for k in 0..ns {
+        s += &format!("{} 0 0 0 1 1 1 1 {} 0\n", k + 1, k + 1);
     }
-
-    /// Gmsh 2.2 ASCII: physical surfaces 1..6 (the sides), physical volume 7 `body`.
-    fn msh22(&self) -> String {
-        let mut s = String::from("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$PhysicalNames\n7\n");
-        for (k, (name, _)) in self.sides.iter().enumerate() {
-            s += &format!("2 {} \"{name}\"\n", k + 1);
-        }
-        s += "3 7 \"body\"\n$EndPhysicalNames\n";
-        s += &format!("$Nodes\n{}\n", self.nodes.len());
-        for (i, p) in self.nodes.iter().enumerate() {
-            s += &format!("{} {:?} {:?} {:?}\n", i + 1, p[0], p[1], p[2]);
-        }
-        let n_tri: usize = self.sides.iter().map(|s| s.1.len()).sum();
-        s += &format!("$EndNodes\n$Elements\n{}\n", n_tri + self.tets.len());
-        let mut e = 1;
-        for (k, (_, tris)) in self.sides.iter().enumerate() {
-            for t in tris {
-                s += &format!(
-                    "{e} 2 2 {} {} {} {} {}\n",
-                    k + 1,
-                    k + 1,
-                    t[0] + 1,
-                    t[1] + 1,
-                    t[2] + 1
-                );
-                e += 1;
-            }
-        }
-        for t in &self.tets {
-            s += &format!(
-                "{e} 4 2 7 1 {} {} {} {}\n",
-                t[0] + 1,
-                t[1] + 1,
-                t[2] + 1,
-                t[3] + 1
-            );
+    s += &format!("1 0 0 0 1 1 1 1 {vol} 0\n$EndEntities\n");
+    let n = mesh.nodes.len();
+    s += &format!("$Nodes\n1 {n} 1 {n}\n3 1 0 {n}\n");
+    for i in 0..n {
+        s += &format!("{}\n", i + 1);
+    }
+    for p in &mesh.nodes {
+        s += &format!("{:?} {:?} {:?}\n", p[0], p[1], p[2]);
+    }
+    let n_tri: usize = mesh.surfaces.values().map(Vec::len).sum();
+    let total = n_tri + mesh.tets.len();
+    s += &format!("$EndNodes\n$Elements\n{} {total} 1 {total}\n", ns + 1);
+    let mut e = 1;
+    for (k, tris) in mesh.surfaces.values().enumerate() {
+        s += &format!("2 {} 2 {}\n", k + 1, tris.len());
+        for t in tris {
+            s += &format!("{e} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
             e += 1;
         }
-        s + "$EndElements\n"
     }
-
-    /// Gmsh 4.1 ASCII: one surface entity per side (physical tags 1..6), one volume (tag 7).
-    fn msh41(&self) -> String {
-        let mut s = String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n7\n");
-        for (k, (name, _)) in self.sides.iter().enumerate() {
-            s += &format!("2 {} \"{name}\"\n", k + 1);
-        }
-        s += "3 7 \"body\"\n$EndPhysicalNames\n$Entities\n0 0 6 1\n";
-        for k in 0..6 {
-            s += &format!("{} 0 0 0 1 1 1 1 {} 0\n", k + 1, k + 1);
-        }
-        s += "1 0 0 0 1 1 1 1 7 0\n$EndEntities\n";
-        let n = self.nodes.len();
-        s += &format!("$Nodes\n1 {n} 1 {n}\n3 1 0 {n}\n");
-        for i in 0..n {
-            s += &format!("{}\n", i + 1);
-        }
-        for p in &self.nodes {
-            s += &format!("{:?} {:?} {:?}\n", p[0], p[1], p[2]);
-        }
-        let n_tri: usize = self.sides.iter().map(|s| s.1.len()).sum();
-        let total = n_tri + self.tets.len();
-        s += &format!("$EndNodes\n$Elements\n7 {total} 1 {total}\n");
-        let mut e = 1;
-        for (k, (_, tris)) in self.sides.iter().enumerate() {
-            s += &format!("2 {} 2 {}\n", k + 1, tris.len());
-            for t in tris {
-                s += &format!("{e} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-                e += 1;
-            }
-        }
-        s += &format!("3 1 4 {}\n", self.tets.len());
-        for t in &self.tets {
-            s += &format!("{e} {} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1);
-            e += 1;
-        }
-        s + "$EndElements\n"
+    s += &format!("3 1 4 {}\n", mesh.tets.len());
+    for t in &mesh.tets {
+        s += &format!("{e} {} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1);
+        e += 1;
     }
+    s + "$EndElements\n"
 }
 
 /// Rows of `dem/kinematics.csv`: (step, time, per node [x, y, z, vx, vy, vz]).
 fn kinematics(r: &Run) -> Vec<(u64, f64, Vec<[f64; 6]>)> {
-    r.read("dem/kinematics.csv")
-        .lines()
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            let vals: Vec<f64> = f[2..].iter().map(|x| x.parse().expect("number")).collect();
+    r.csv_rows("dem/kinematics.csv")
+        .rows
+        .iter()
+        .map(|row| {
+            let vals = &row[2..];
             assert_eq!(vals.len() % 6, 0, "row length");
             let nodes = vals
                 .chunks(6)
                 .map(|c| [c[0], c[1], c[2], c[3], c[4], c[5]])
                 .collect();
-            (f[0].parse().unwrap(), f[1].parse().unwrap(), nodes)
+            (row[0] as u64, row[1], nodes)
         })
         .collect()
 }
@@ -321,7 +210,7 @@ fn rel(got: f64, want: f64) -> f64 {
 #[test]
 fn serial_first_step_from_rest_is_dt2_f_over_lumped_mass() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let dt = 1e-4;
     let force = [3.0e3, -2.0e3, 5.0e3];
     let text = scenario(
@@ -332,13 +221,13 @@ fn serial_first_step_from_rest_is_dt2_f_over_lumped_mass() {
             material()
         ),
     );
-    let r = start_with_files("oofem-first", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-first", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(0);
     let rows = kinematics(&r);
     assert_eq!(rows.len(), 2, "one row per DEM step");
-    let iface = mesh.interface_nodes(&[]);
-    let mass = mesh.lumped_masses(DENSITY);
+    let iface = interface_nodes(&mesh, &[]);
+    let mass = lumped_masses(&mesh, DENSITY);
     assert!(
         iface.len() < mesh.nodes.len(),
         "the block must have interior nodes"
@@ -377,7 +266,7 @@ fn serial_first_step_from_rest_is_dt2_f_over_lumped_mass() {
 #[test]
 fn parallel_scheme_lags_the_forces_by_one_step() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let dt = 1e-4;
     let force = [-4.0e3, 1.0e3, 2.0e3];
     let text = scenario(
@@ -388,13 +277,13 @@ fn parallel_scheme_lags_the_forces_by_one_step() {
             material()
         ),
     );
-    let r = start_with_files("oofem-par", &text, &[("block.msh", mesh.msh41())])
+    let r = start_with_files("oofem-par", &text, &[("block.msh", msh41(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(0);
     let rows = kinematics(&r);
     assert_eq!(rows.len(), 3);
-    let iface = mesh.interface_nodes(&[]);
-    let mass = mesh.lumped_masses(DENSITY);
+    let iface = interface_nodes(&mesh, &[]);
+    let mass = lumped_masses(&mesh, DENSITY);
     let mut worst: f64 = 0.0;
     for (k, &a) in iface.iter().enumerate() {
         let x = mesh.nodes[a];
@@ -433,9 +322,9 @@ fn parallel_scheme_lags_the_forces_by_one_step() {
 fn damped_bar_reaches_the_static_end_displacement() {
     ensure_venv();
     let (l, w, h) = (1.0, 0.1, 0.1);
-    let mesh = BoxMesh::new([l, w, h], [10, 2, 2]);
+    let mesh = box_mesh([l, w, h], [10, 2, 2]);
     let f = 10.0;
-    let end = mesh.interface_nodes(&["xmax"]);
+    let end = interface_nodes(&mesh, &["xmax"]);
     let p = f * end.len() as f64;
     let c = (YOUNG / DENSITY).sqrt();
     let omega1 = std::f64::consts::PI * c / (2.0 * l);
@@ -452,7 +341,7 @@ fn damped_bar_reaches_the_static_end_displacement() {
             2.0 * omega1
         ),
     );
-    let r = start_with_files("oofem-bar", &text, &[("bar.msh", mesh.msh41())])
+    let r = start_with_files("oofem-bar", &text, &[("bar.msh", msh41(&mesh))])
         .wait(Duration::from_secs(90));
     r.assert_code(0);
     let rows = kinematics(&r);
@@ -465,12 +354,12 @@ fn damped_bar_reaches_the_static_end_displacement() {
     // Consistent traction weights of the end-face nodes.
     let area = w * h;
     let mut weight: HashMap<usize, f64> = HashMap::new();
-    for t in mesh.side("xmax") {
-        let p3 = t.map(|i| mesh.nodes[i]);
+    for t in &mesh.surfaces["xmax"] {
+        let p3 = t.map(|i| mesh.nodes[i as usize]);
         let n = cross(sub(p3[1], p3[0]), sub(p3[2], p3[0]));
         let a = 0.5 * dot(n, n).sqrt();
         for &i in t {
-            *weight.entry(i).or_default() += a / 3.0 / area;
+            *weight.entry(i as usize).or_default() += a / 3.0 / area;
         }
     }
     let wsum: f64 = weight.values().sum();
@@ -493,19 +382,16 @@ fn damped_bar_reaches_the_static_end_displacement() {
     );
     // The fext monitors (named as our FEM names them) sum the applied loads: exactly P in x (a
     // sum of equal doubles, exact to a few ulps), nothing else.
-    let mon = r.read("fem/monitors.csv");
-    let header: Vec<&str> = mon.lines().next().unwrap().split(',').collect();
-    let last_row: Vec<f64> = mon
-        .lines()
-        .last()
-        .unwrap()
-        .split(',')
-        .map(|x| x.parse().unwrap())
-        .collect();
-    let col = |name: &str| last_row[header.iter().position(|h| *h == name).expect(name)];
+    let mon = r.csv("fem/monitors.csv");
+    let last_row = mon.rows.last().unwrap();
+    let col = |name: &str| last_row[mon.column_index(name).unwrap_or_else(|e| panic!("{e}"))];
     assert!(rel(col("fext_x"), p) < 1e-14, "fext_x = {}", col("fext_x"));
     assert_eq!((col("fext_y"), col("fext_z")), (0.0, 0.0));
-    assert!(header.contains(&"xmax_ux"), "monitor names: {header:?}");
+    let header = &mon.header;
+    assert!(
+        header.iter().any(|h| h == "xmax_ux"),
+        "monitor names: {header:?}"
+    );
     r.assert_clean();
 }
 
@@ -516,8 +402,8 @@ fn damped_bar_reaches_the_static_end_displacement() {
 #[test]
 fn bad_fem_keys_are_refused_by_check() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
-    let files = [("block.msh", mesh.msh22())];
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
+    let files = [("block.msh", msh22(&mesh))];
     let good = format!(
         "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
         material()
@@ -595,7 +481,7 @@ fn bad_fem_keys_are_refused_by_check() {
 #[test]
 fn oofem_exception_mid_run_fails_the_run_cleanly() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let text = scenario(
         "steps = 10\ndt = 1e-4",
         [1.0, 0.0, 0.0],
@@ -604,7 +490,7 @@ fn oofem_exception_mid_run_fails_the_run_cleanly() {
             material()
         ),
     );
-    let r = start_with_files("oofem-fail", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-fail", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(3);
     r.assert_message(&[
@@ -622,7 +508,7 @@ fn oofem_exception_mid_run_fails_the_run_cleanly() {
 #[test]
 fn checkpoint_is_refused_as_unsupported() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let text = scenario(
         "steps = 6\ndt = 1e-4\ncheckpoint_interval = 2",
         [1.0, 0.0, 0.0],
@@ -631,7 +517,7 @@ fn checkpoint_is_refused_as_unsupported() {
             material()
         ),
     );
-    let r = start_with_files("oofem-ckpt", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-ckpt", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(3);
     r.assert_message(&[
@@ -647,7 +533,7 @@ fn checkpoint_is_refused_as_unsupported() {
 #[test]
 fn wrong_force_tag_is_refused_like_the_rust_side() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let text = scenario(
         "steps = 10\ndt = 1e-4",
         [1.0, 0.0, 0.0],
@@ -657,7 +543,7 @@ fn wrong_force_tag_is_refused_like_the_rust_side() {
         ),
     )
     .replace("constant_force", "wrong_tag_at = 3\nconstant_force");
-    let r = start_with_files("oofem-tag", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-tag", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(6);
     r.assert_message(&[
@@ -670,26 +556,26 @@ fn wrong_force_tag_is_refused_like_the_rust_side() {
 /// OOFEM's own step estimate for a mesh without supports: 2 / sqrt(max_i K_ii / M_ii) over all
 /// dofs, with K_ii = sum over the node's tets of V ((lambda + mu) g_i^2 + mu |g|^2) (g the
 /// gradient of the node's shape function) and M_ii the lumped mass.
-fn diagonal_step_estimate(mesh: &BoxMesh) -> f64 {
+fn diagonal_step_estimate(mesh: &Mesh) -> f64 {
     let lambda = YOUNG * POISSON / ((1.0 + POISSON) * (1.0 - 2.0 * POISSON));
     let mu = YOUNG / (2.0 * (1.0 + POISSON));
-    let mass = mesh.lumped_masses(DENSITY);
+    let mass = lumped_masses(mesh, DENSITY);
     let mut k = vec![[0.0; 3]; mesh.nodes.len()];
     for &t in &mesh.tets {
-        let v = BoxMesh::volume_of(&mesh.nodes, t);
+        let v = volume_of(mesh, t);
         for a in 0..4 {
             // grad N_a = (normal of the opposite face, towards node a) * area * 2 / (6 V)
             let q: Vec<[f64; 3]> = (0..4)
                 .filter(|&b| b != a)
-                .map(|b| mesh.nodes[t[b]])
+                .map(|b| mesh.nodes[t[b] as usize])
                 .collect();
             let mut n = cross(sub(q[1], q[0]), sub(q[2], q[0]));
-            if dot(n, sub(mesh.nodes[t[a]], q[0])) < 0.0 {
+            if dot(n, sub(mesh.nodes[t[a] as usize], q[0])) < 0.0 {
                 n = n.map(|x| -x);
             }
             let g = n.map(|x| x / (6.0 * v));
             for c in 0..3 {
-                k[t[a]][c] += v * ((lambda + mu) * g[c] * g[c] + mu * dot(g, g));
+                k[t[a] as usize][c] += v * ((lambda + mu) * g[c] * g[c] + mu * dot(g, g));
             }
         }
     }
@@ -709,7 +595,7 @@ fn diagonal_step_estimate(mesh: &BoxMesh) -> f64 {
 #[test]
 fn reduct_uses_oofems_estimate_and_critical_dt_above_it_is_refused() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let cap = diagonal_step_estimate(&mesh);
     let text = scenario(
         "steps = 2\ndt_safety = 1.0",
@@ -719,7 +605,7 @@ fn reduct_uses_oofems_estimate_and_critical_dt_above_it_is_refused() {
             material()
         ),
     );
-    let r = start_with_files("oofem-reduct", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-reduct", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(0);
     let rows = kinematics(&r);
@@ -744,7 +630,7 @@ fn reduct_uses_oofems_estimate_and_critical_dt_above_it_is_refused() {
             1.01 * cap
         ),
     );
-    let r = start_with_files("oofem-cap", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-cap", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(3);
     r.assert_message(&[
@@ -764,7 +650,7 @@ fn reduct_uses_oofems_estimate_and_critical_dt_above_it_is_refused() {
 #[test]
 fn divergence_is_reported_as_non_finite() {
     ensure_venv();
-    let mesh = BoxMesh::new([0.3, 0.2, 0.2], [3, 2, 2]);
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let cap = diagonal_step_estimate(&mesh);
     let text = scenario(
         "steps = 2000\ndt_safety = 1.0",
@@ -774,7 +660,7 @@ fn divergence_is_reported_as_non_finite() {
             material()
         ),
     );
-    let r = start_with_files("oofem-nan", &text, &[("block.msh", mesh.msh22())])
+    let r = start_with_files("oofem-nan", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
     r.assert_code(3);
     r.assert_message(&["(non-finite value)", "the step diverged"]);

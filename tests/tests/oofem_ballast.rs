@@ -115,7 +115,7 @@ fn quick_ballast_sleeper_runs_with_oofem() {
     let r = start_with_files("bsq-oofem", &text, &[]).wait(Duration::from_secs(1200));
     r.assert_code(0);
     eprintln!("quick ballast-sleeper with OOFEM: {:?}", r.elapsed);
-    let csv = r.read("monitors.csv");
+    let csv = r.csv("monitors.csv");
     assert_monitors_finite(&csv);
     let outside = csv_column(&csv, "dem.outside");
     assert!(

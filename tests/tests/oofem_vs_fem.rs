@@ -76,7 +76,7 @@ fn drop_on_block_with_oofem_matches_our_fem() {
         ),
     ];
     let (o, r) = both("dob", &text, &files);
-    let (mo, mr) = (o.read("monitors.csv"), r.read("monitors.csv"));
+    let (mo, mr) = (o.csv("monitors.csv"), r.csv("monitors.csv"));
     for col in ["dem.max_speed", "fem.fext_z"] {
         let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
         eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);
@@ -117,11 +117,7 @@ interface = {{ surfaces = ["zmax"] }}
     );
     let (o, r) = both("ramp", &text, &[mesh()]);
     let displacements = |run: &Run| -> Vec<f64> {
-        let text = run.read("dem/kinematics.csv");
-        let rows: Vec<Vec<f64>> = text
-            .lines()
-            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-            .collect();
+        let rows = run.csv_rows("dem/kinematics.csv").rows;
         // Columns: step, time, then x y z vx vy vz per node; displacement = x - x(step 0).
         let x0 = rows[0].clone();
         rows.iter()
@@ -189,11 +185,7 @@ output = {{ displacement = ["zmax"] }}
     );
     let (o, r) = both("box-sl", &text, &[]);
     let displacements = |run: &Run| -> Vec<f64> {
-        let text = run.read("dem/kinematics.csv");
-        let rows: Vec<Vec<f64>> = text
-            .lines()
-            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-            .collect();
+        let rows = run.csv_rows("dem/kinematics.csv").rows;
         let x0 = rows[0].clone();
         rows.iter()
             .flat_map(|row| {
@@ -214,7 +206,7 @@ output = {{ displacement = ["zmax"] }}
         d <= 1e-6 * m,
         "displacements differ by {d} m, largest displacement {m} m"
     );
-    let (mo, mr) = (o.read("monitors.csv"), r.read("monitors.csv"));
+    let (mo, mr) = (o.csv("monitors.csv"), r.csv("monitors.csv"));
     for col in ["fem.load_x", "fem.load_y", "fem.load_z", "fem.fext_z"] {
         let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
         eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);

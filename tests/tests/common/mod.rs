@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+pub use cosim_io::csv::CsvTable;
+
 /// The folder holding the workspace's binaries (`target/release` for `cargo test --release`).
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
@@ -245,6 +247,19 @@ impl Run {
     pub fn read(&self, file: &str) -> String {
         std::fs::read_to_string(self.out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
     }
+
+    /// A CSV with a header line of the run folder (`monitors.csv`, `fem/fem_history.csv`, ...),
+    /// read by `cosim_io`'s reader; panics with its error (file and line) unless every row has a
+    /// number per column.
+    pub fn csv(&self, file: &str) -> CsvTable {
+        CsvTable::read(&self.out.join(file)).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// A CSV without a header line of the run folder (the test DEM's `dem/kinematics.csv`), as
+    /// [`Run::csv`].
+    pub fn csv_rows(&self, file: &str) -> CsvTable {
+        CsvTable::read_rows(&self.out.join(file)).unwrap_or_else(|e| panic!("{e}"))
+    }
 }
 
 /// Like [`start`], but first writes `files` (name, content) next to the scenario, so that the
@@ -309,10 +324,9 @@ pub fn shipped_scenario(name: &str) -> String {
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
-/// Asserts that every value of every column of a monitors CSV text is finite.
-pub fn assert_monitors_finite(csv: &str) {
-    let header: Vec<&str> = csv.lines().next().expect("header").split(',').collect();
-    for name in &header {
+/// Asserts that every value of every column of a monitors CSV is finite.
+pub fn assert_monitors_finite(csv: &CsvTable) {
+    for name in &csv.header {
         let col = csv_column(csv, name);
         assert!(
             col.iter().all(|v| v.is_finite()),
@@ -321,21 +335,7 @@ pub fn assert_monitors_finite(csv: &str) {
     }
 }
 
-/// Column `name` of a CSV text, as numbers.
-pub fn csv_column(csv: &str, name: &str) -> Vec<f64> {
-    let mut lines = csv.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let k = header
-        .iter()
-        .position(|h| *h == name)
-        .unwrap_or_else(|| panic!("no column {name} in {header:?}"));
-    lines
-        .map(|l| {
-            l.split(',')
-                .nth(k)
-                .expect("column")
-                .parse()
-                .expect("number")
-        })
-        .collect()
+/// Column `name` of a CSV, as numbers; panics naming the file and its columns if there is none.
+pub fn csv_column(csv: &CsvTable, name: &str) -> Vec<f64> {
+    csv.column(name).unwrap_or_else(|e| panic!("{e}"))
 }
