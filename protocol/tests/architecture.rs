@@ -48,7 +48,11 @@ fn physics_libraries_know_nothing_of_the_coupling() {
     for (lib, other) in [("dem-server", "fem"), ("fem-server", "dem")] {
         let manifest = root().join(lib).join("Cargo.toml");
         let deps = dependencies(&manifest);
-        assert!(!deps.is_empty(), "{}: no dependencies read", manifest.display());
+        assert!(
+            !deps.is_empty(),
+            "{}: no dependencies read",
+            manifest.display()
+        );
         for banned in ["protocol", "iceoryx2", other] {
             assert!(
                 !deps.iter().any(|d| d == banned),

@@ -79,7 +79,7 @@ fn box_mesh(size: [f64; 3], n: [usize; 3]) -> Mesh {
 
 /// The mesh as Gmsh 2.2 ASCII (`fem`'s writer).
 fn msh22(mesh: &Mesh) -> String {
-    fem::mesh::gmsh_write::msh22_text(mesh)
+    fem::mesh::gmsh::msh22_text(mesh)
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -126,48 +126,6 @@ fn interface_nodes(mesh: &Mesh, sides: &[&str]) -> Vec<usize> {
     v.sort_unstable();
     v.dedup();
     v
-}
-
-/// Gmsh 4.1 ASCII, numbered as [`msh22`]: one surface entity per named surface (physical tags
-/// 1.. in name order), one volume entity (the next tag) holding the tets. The OOFEM participant
-/// reads both formats; these tests are what feeds it 4.1. (`fem` writes only 2.2.)
-fn msh41(mesh: &Mesh) -> String {
-    let ns = mesh.surfaces.len();
-    let vol = ns + 1;
-    let mut s = format!("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n{vol}\n");
-    for (k, name) in mesh.surfaces.keys().enumerate() {
-        s += &format!("2 {} \"{name}\"\n", k + 1);
-    }
-    s += &format!("3 {vol} \"volume\"\n$EndPhysicalNames\n$Entities\n0 0 {ns} 1\n");
-    for k in 0..ns {
-        s += &format!("{} 0 0 0 1 1 1 1 {} 0\n", k + 1, k + 1);
-    }
-    s += &format!("1 0 0 0 1 1 1 1 {vol} 0\n$EndEntities\n");
-    let n = mesh.nodes.len();
-    s += &format!("$Nodes\n1 {n} 1 {n}\n3 1 0 {n}\n");
-    for i in 0..n {
-        s += &format!("{}\n", i + 1);
-    }
-    for p in &mesh.nodes {
-        s += &format!("{:?} {:?} {:?}\n", p[0], p[1], p[2]);
-    }
-    let n_tri: usize = mesh.surfaces.values().map(Vec::len).sum();
-    let total = n_tri + mesh.tets.len();
-    s += &format!("$EndNodes\n$Elements\n{} {total} 1 {total}\n", ns + 1);
-    let mut e = 1;
-    for (k, tris) in mesh.surfaces.values().enumerate() {
-        s += &format!("2 {} 2 {}\n", k + 1, tris.len());
-        for t in tris {
-            s += &format!("{e} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-            e += 1;
-        }
-    }
-    s += &format!("3 1 4 {}\n", mesh.tets.len());
-    for t in &mesh.tets {
-        s += &format!("{e} {} {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1);
-        e += 1;
-    }
-    s + "$EndElements\n"
 }
 
 /// Rows of `dem/kinematics.csv`: (step, time, per node [x, y, z, vx, vy, vz]).
@@ -277,8 +235,12 @@ fn parallel_scheme_lags_the_forces_by_one_step() {
             material()
         ),
     );
-    let r = start_with_files("oofem-par", &text, &[("block.msh", msh41(&mesh))])
-        .wait(Duration::from_secs(60));
+    let r = start_with_files(
+        "oofem-par",
+        &text,
+        &[("block.msh", fem::mesh::gmsh::msh41_text(&mesh))],
+    )
+    .wait(Duration::from_secs(60));
     r.assert_code(0);
     let rows = kinematics(&r);
     assert_eq!(rows.len(), 3);
@@ -341,8 +303,12 @@ fn damped_bar_reaches_the_static_end_displacement() {
             2.0 * omega1
         ),
     );
-    let r = start_with_files("oofem-bar", &text, &[("bar.msh", msh41(&mesh))])
-        .wait(Duration::from_secs(90));
+    let r = start_with_files(
+        "oofem-bar",
+        &text,
+        &[("bar.msh", fem::mesh::gmsh::msh41_text(&mesh))],
+    )
+    .wait(Duration::from_secs(90));
     r.assert_code(0);
     let rows = kinematics(&r);
     let last = rows.last().expect("rows");

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use cosim_io::csv::CsvTable;
 use plotters::prelude::*;
 
 /// One `[[plot]]` table.
@@ -72,32 +73,14 @@ impl PlotSpec {
     }
 }
 
-/// Reads a CSV of numbers with a header line.
+/// The columns of a monitors CSV by the shared lenient reader ([`CsvTable::read_lenient`]: a
+/// row of the wrong width, as a run killed mid-write leaves, is skipped; a non-number is NaN).
 pub(crate) fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .unwrap_or("")
-        .split(',')
-        .map(String::from)
+    let t = CsvTable::read_lenient(path).map_err(|e| e.to_string())?;
+    let cols = (0..t.header.len())
+        .map(|j| t.rows.iter().map(|r| r[j]).collect())
         .collect();
-    let mut cols = vec![Vec::new(); header.len()];
-    for line in lines {
-        let vals: Vec<f64> = line
-            .split(',')
-            .map(|v| v.parse().unwrap_or(f64::NAN))
-            .collect();
-        if vals.len() != header.len() {
-            // A run that was killed mid-write leaves at most one short last line.
-            continue;
-        }
-        for (c, v) in cols.iter_mut().zip(vals) {
-            c.push(v);
-        }
-    }
-    Ok((header, cols))
+    Ok((t.header, cols))
 }
 
 /// Draws every spec from `csv` into `dir`; returns the files written.
