@@ -157,7 +157,7 @@ pub struct Settled {
 /// real masses) until every stone is slower than `rest_speed` (checked from a tenth of each phase's duration
 /// on) or the phase's duration is over; then resets the clock to t = 0 (the settled bed is the coupled run's
 /// initial state) and restores the scene's own damping.
-pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Settled {
+pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Result<Settled> {
     let own_damping = scene.damping;
     scene.damping = cfg.damping;
     let scaled = cfg.density_scale != 1.0;
@@ -172,8 +172,13 @@ pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Settled {
         // Same count and order as the scene's own: cannot fail.
         let _ = scene.set_materials(m);
     }
-    let dt = cfg.dt.unwrap_or_else(|| scene.critical_dt());
-    let mut steps = run_phase(scene, cfg, dt, cfg.duration, "depositing the ballast bed");
+    let mut steps = run_phase(
+        scene,
+        cfg,
+        cfg.dt,
+        cfg.duration,
+        "depositing the ballast bed",
+    )?;
     if scaled {
         scale_masses(scene, 1.0 / cfg.density_scale);
     }
@@ -190,25 +195,24 @@ pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Settled {
     }
     let changed = scaled || cfg.friction_angle.is_some() || cfg.keep_below.is_some();
     if changed && cfg.relax_duration > 0.0 {
-        let dt = scene.critical_dt();
         steps += run_phase(
             scene,
             cfg,
-            dt,
+            None,
             cfg.relax_duration,
             "relaxing the ballast bed",
-        );
+        )?;
     }
     let time = scene.time;
     scene.time = 0.0;
     scene.step_count = 0;
     scene.damping = own_damping;
-    Settled {
+    Ok(Settled {
         steps,
         time,
         max_speed: max_speed(scene),
         cached: false,
-    }
+    })
 }
 
 /// Multiplies every free stone's mass and inertia by `s`, keeping its velocities (and so scaling its angular
@@ -221,9 +225,23 @@ fn scale_masses(scene: &mut Scene, s: f64) {
     }
 }
 
-/// Steps `scene` by `dt` for at most `duration` (s), ending early at rest; returns the steps taken.
-fn run_phase(scene: &mut Scene, cfg: &DepositionConfig, dt: f64, duration: f64, what: &str) -> u64 {
-    let steps_max = (duration / dt).ceil() as u64;
+/// Steps `scene` for at most `duration` (s), ending early at rest; returns the steps taken. The step is
+/// `requested` or the scene's critical step, by the shared time-step rules ([`cosim_timestep`]): a requested
+/// step above the critical one is refused.
+fn run_phase(
+    scene: &mut Scene,
+    cfg: &DepositionConfig,
+    requested: Option<f64>,
+    duration: f64,
+    what: &str,
+) -> Result<u64> {
+    let dt = match cosim_timestep::choose_dt(requested, scene.critical_dt(), 1.0) {
+        Ok(dt) => dt,
+        // No free stone: nothing moves, nothing to settle.
+        Err(cosim_timestep::DtError::Unlimited) => return Ok(0),
+        Err(e) => return Err(DemError::Config(format!("[dem.deposition] {e}"))),
+    };
+    let steps_max = cosim_timestep::steps_in(duration, dt);
     let report_every = (steps_max / 20).max(1);
     let mut steps = 0;
     while steps < steps_max {
@@ -247,7 +265,7 @@ fn run_phase(scene: &mut Scene, cfg: &DepositionConfig, dt: f64, duration: f64, 
             );
         }
     }
-    steps
+    Ok(steps)
 }
 
 /// The settled bed for `scene` (freshly built from `key_text`'s configuration): from the cache when a bed with
@@ -280,7 +298,7 @@ pub fn settled_bed(scene: &mut Scene, cfg: &DepositionConfig, key_text: &str) ->
             }
         }
     }
-    let s = settle(scene, cfg);
+    let s = settle(scene, cfg)?;
     tracing::info!(
         steps = s.steps,
         time = s.time,
