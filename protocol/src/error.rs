@@ -106,6 +106,17 @@ pub enum Error {
         header: u64,
         payload: usize,
     },
+    /// A sample whose element count is consistent but not one per interface node.
+    #[error(
+        "{topic} sample from {from} for step {step}: {got} elements, expected {expected} (one per interface node)"
+    )]
+    WrongCount {
+        topic: &'static str,
+        from: Role,
+        step: u64,
+        expected: usize,
+        got: usize,
+    },
     #[error("{topic} from {from} for step {step}: element {index} is not finite ({value})")]
     NonFinite {
         topic: &'static str,
@@ -136,9 +147,10 @@ impl Error {
     /// The `Failed` code a participant reports for this error.
     pub fn fail_code(&self) -> FailCode {
         match self {
-            Error::WrongStep { .. } | Error::WrongRun { .. } | Error::CountMismatch { .. } => {
-                FailCode::WrongStep
-            }
+            Error::WrongStep { .. }
+            | Error::WrongRun { .. }
+            | Error::CountMismatch { .. }
+            | Error::WrongCount { .. } => FailCode::WrongStep,
             Error::NonFinite { .. } => FailCode::NonFinite,
             Error::Missing { .. } => FailCode::MissingData,
             Error::Protocol(_) => FailCode::Protocol,

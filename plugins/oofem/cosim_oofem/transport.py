@@ -195,8 +195,9 @@ class Ports:
                 raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: header says "
                                                            f"{h.count} elements, payload has {n_sent}")
             if n_sent != expected:
-                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: header says "
-                                                           f"{expected} elements, payload has {n_sent}")
+                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: "
+                                                           f"{n_sent} elements, expected {expected} "
+                                                           f"(one per interface node)")
             buf = (ctypes.c_double * (width * n_sent)).from_address(sample.payload_ptr)
             a = np.ctypeslib.as_array(buf).reshape(n_sent, width).copy()
         finally:

@@ -329,12 +329,12 @@ impl FemLink {
     pub fn receive_forces(&self, step: u64) -> Result<Received<Vec3>, Error> {
         let r = self.forces.take(step)?;
         if r.data().len() != self.n_nodes {
-            return Err(Error::CountMismatch {
+            return Err(Error::WrongCount {
                 topic: "forces",
                 from: Role::Dem,
                 step,
-                header: self.n_nodes as u64,
-                payload: r.data().len(),
+                expected: self.n_nodes,
+                got: r.data().len(),
             });
         }
         Ok(r)
@@ -408,12 +408,12 @@ impl DemLink {
     pub fn receive_kinematics(&self, step: u64) -> Result<Received<Kinematics>, Error> {
         let r = self.kinematics.take(step)?;
         if r.data().len() != self.n_nodes {
-            return Err(Error::CountMismatch {
+            return Err(Error::WrongCount {
                 topic: "kinematics",
                 from: Role::Fem,
                 step,
-                header: self.n_nodes as u64,
-                payload: r.data().len(),
+                expected: self.n_nodes,
+                got: r.data().len(),
             });
         }
         Ok(r)
