@@ -193,7 +193,7 @@ pub struct RunConfig {
     #[serde(default)]
     pub dt_factor: Option<toml::Value>,
     /// Steps between VTU/CSV outputs (and after the last), as the FEM's `[run]` and the orchestrator's
-    /// `[simulation]` count it. Default: 20 outputs over the run. A float (the old form, in seconds) is refused
+    /// `[simulation]` count it; 0: the first and the last only. Default: 20 outputs over the run. A float (the old form, in seconds) is refused
     /// by the run with the step count to give instead, see [`OutputInterval`].
     #[serde(default)]
     pub output_interval: Option<OutputInterval>,

@@ -196,13 +196,15 @@ fn plan(scene: &Scene, run: &RunConfig) -> Result<Plan, String> {
     })
 }
 
-/// Steps between outputs: `output_interval`, or 20 outputs over `steps` when it is absent. The old form in
-/// seconds is refused with the step count at step `dt` (s) that it meant.
+/// Steps between outputs: `output_interval` (0: the first and the last state only), or 20 outputs over `steps`
+/// when it is absent. The old form in seconds is refused with the step count at step `dt` (s) that it meant.
 fn output_every(interval: Option<OutputInterval>, dt: f64, steps: u64) -> Result<u64, String> {
     const STEPS_NOW: &str = "is in steps now (as in the FEM's [run] and [simulation])";
     match interval {
         Some(OutputInterval::Steps(n)) if n > 0 => Ok(n as u64),
-        Some(OutputInterval::Steps(n)) => Err(format!("[run] output_interval = {n} must be > 0")),
+        // As in the FEM's [run]: 0 writes the first and the last state only.
+        Some(OutputInterval::Steps(0)) => Ok(steps.max(1)),
+        Some(OutputInterval::Steps(n)) => Err(format!("[run] output_interval = {n} must be ≥ 0")),
         Some(OutputInterval::Seconds(t)) if t > 0.0 => {
             // The old conversion of an interval in seconds to steps.
             let n = ((t / dt).round() as u64).max(1);
@@ -230,10 +232,15 @@ mod tests {
         );
         assert_eq!(output_every(None, 1e-3, 100), Ok(5));
         assert_eq!(output_every(None, 1e-3, 10), Ok(1));
+        // 0: the first and the last state only, as in the FEM's [run]; negative is refused.
+        assert_eq!(
+            output_every(Some(OutputInterval::Steps(0)), 1e-3, 100),
+            Ok(100)
+        );
         assert!(
-            output_every(Some(OutputInterval::Steps(0)), 1e-3, 100)
+            output_every(Some(OutputInterval::Steps(-1)), 1e-3, 100)
                 .unwrap_err()
-                .contains("must be > 0")
+                .contains("must be ≥ 0")
         );
         let e = output_every(Some(OutputInterval::Seconds(0.05)), 1e-3, 100).unwrap_err();
         assert!(
