@@ -179,6 +179,7 @@ pub fn run(
 /// refused above the critical step as the orchestrator refuses it, or `dt_safety` × the critical step; `steps`,
 /// or the steps that cover `duration`. Errors are messages about `[run]`.
 fn plan(scene: &Scene, run: &RunConfig) -> Result<Plan, String> {
+    cosim_timestep::check_safety(run.dt_safety).map_err(|e| format!("[run] dt_safety: {e}"))?;
     let crit = scene.critical_dt();
     let dt =
         cosim_timestep::choose_dt(run.dt, crit, run.dt_safety).map_err(|e| format!("[run] {e}"))?;

@@ -31,6 +31,8 @@ pub struct RunSummary {
 /// given `dt` is refused above the model's critical step; without one, dt = `dt_safety` × the
 /// critical step (which already holds the mesh's own safety factor, hence the default 1).
 pub fn plan(run: &RunConfig, model: &Model) -> Result<(f64, u64)> {
+    cosim_timestep::check_safety(run.dt_safety)
+        .map_err(|e| FemError::Config(format!("run.dt_safety: {e}")))?;
     let dt = model
         .choose_dt(run.dt, run.dt_safety)
         .map_err(|e| FemError::Config(format!("run.dt: {e}")))?;

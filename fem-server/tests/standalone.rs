@@ -116,6 +116,10 @@ fn configuration_errors_are_precise() {
             vec!["run.dt", "critical"],
         ),
         (
+            SCENARIO.replace("steps = 40", "steps = 40\ndt_safety = 1.5"),
+            vec!["run.dt_safety", "(0, 1]"],
+        ),
+        (
             SCENARIO.replace(
                 "type = \"ramp\", t_end = 1.0e-4",
                 "type = \"table\", times = [1.0, 0.5], values = [0.0, 1.0]",

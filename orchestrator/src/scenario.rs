@@ -193,7 +193,7 @@ impl Scenario {
         };
         let dt_safety = positive(&sim.dt_safety, "dt_safety", 0.9)?;
         if let Some(s) = &sim.dt_safety
-            && dt_safety > 1.0
+            && protocol::timestep::check_safety(dt_safety).is_err()
         {
             return Err(err(
                 at(s.span()),

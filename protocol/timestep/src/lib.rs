@@ -28,6 +28,16 @@ pub enum DtError {
     BadSafety(f64),
 }
 
+/// Refuses a safety factor outside (0, 1] (NaN included): the callers' configuration readers name
+/// the key, [`choose_dt`] applies the same rule.
+pub fn check_safety(safety: f64) -> Result<(), DtError> {
+    if safety > 0.0 && safety <= 1.0 {
+        Ok(())
+    } else {
+        Err(DtError::BadSafety(safety))
+    }
+}
+
 /// The step to use (s): `requested` if given and not above `critical`, else `safety × critical`.
 ///
 /// `critical` is the largest stable step (s), the solver's own safety already applied; it may be
@@ -37,9 +47,7 @@ pub fn choose_dt(requested: Option<f64>, critical: f64, safety: f64) -> Result<f
     if critical.is_nan() || critical <= 0.0 {
         return Err(DtError::CriticalNotPositive(critical));
     }
-    if !(safety > 0.0 && safety <= 1.0) {
-        return Err(DtError::BadSafety(safety));
-    }
+    check_safety(safety)?;
     match requested {
         Some(dt) if !(dt > 0.0 && dt.is_finite()) => Err(DtError::NotPositive(dt)),
         Some(dt) if dt > critical => Err(DtError::AboveCritical { dt, critical }),
@@ -113,6 +121,8 @@ mod tests {
         ));
         assert_eq!(choose_dt(None, 1.0, 0.0), Err(DtError::BadSafety(0.0)));
         assert_eq!(choose_dt(None, 1.0, 1.5), Err(DtError::BadSafety(1.5)));
+        assert_eq!(check_safety(1.0), Ok(()));
+        assert!(matches!(check_safety(f64::NAN), Err(DtError::BadSafety(_))));
     }
 
     #[test]
