@@ -1,5 +1,6 @@
-//! (a) One contact between two ~20-face ballast stones (intersection, volume, centroid, normal); a face-face
-//! cube pair and a separated (SAT-rejected) stone pair are measured in the same run as baselines.
+//! (a) One contact between two ~20-face ballast stones (intersection, volume, centroid, normal), and between
+//! two 50-triangle random hulls (stones we did not design); a face-face cube pair and a separated
+//! (SAT-rejected) stone pair are measured in the same run as baselines.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use dem::contact::geometry::{Placed, Scratch, poly_poly};
@@ -28,6 +29,19 @@ fn bench(c: &mut Criterion) {
     );
     c.bench_function("contact/stone_pair", |bch| {
         bch.iter(|| poly_poly(black_box(&pa), black_box(&pb), &mut s))
+    });
+
+    let hulls = ReferencePair::random_hulls().unwrap();
+    let (ha, hb) = hulls.placed();
+    let g = poly_poly(&ha, &hb, &mut s).unwrap();
+    eprintln!(
+        "hull pair: {} and {} faces, overlap V/Vmin = {:.4}",
+        hulls.a.n_faces(),
+        hulls.b.n_faces(),
+        g.volume / hulls.a.volume.min(hulls.b.volume)
+    );
+    c.bench_function("contact/hull_pair", |bch| {
+        bch.iter(|| poly_poly(black_box(&ha), black_box(&hb), &mut s))
     });
 
     let cube = Polyhedron::from_vertices(

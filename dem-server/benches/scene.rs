@@ -1,9 +1,18 @@
-//! (b) One step of a settled bed of 5000 ballast stones, with 1 and 2 threads (throughput in stone-steps/s:
-//! criterion reports elements/s with one element per stone), and (c) the broad phase alone on the same bed.
+//! (b) One step of settled beds, with 1 and 2 threads (throughput in stone-steps/s: criterion reports
+//! elements/s with one element per stone), and (c) the broad phase alone on our 5000-stone bed.
 //!
-//! The bed: 250 EN 13450 31.5/50 stones deposited under gravity in a 0.45 m × 0.45 m box for 2.5 s, then
-//! tiled 5 × 4 into a 2.25 m × 1.8 m box (5000 stones) and settled for 2000 more steps so that contacts form
-//! across the tile borders. It is cached in the system temp folder (dem_bench_bed_v3.bin, a checkpoint).
+//! - `bed5000`, our own stones: 250 EN 13450 31.5/50 stones deposited under gravity in a 0.45 m × 0.45 m
+//!   box for 2.5 s, then tiled 5 × 4 into a 2.25 m × 1.8 m box (5000 stones) and settled for 2000 more
+//!   steps so that contacts form across the tile borders. Cached in the system temp folder
+//!   (dem_bench_bed_v3.bin, a checkpoint).
+//! - `hull200` and `hull5000`, stones we did not design: convex hulls of 20–30 random points on
+//!   ellipsoids 1 : 0.8 : 0.6 of length 31.5–50 mm (36–56 triangles each, [`dem::ballast::random_hull`],
+//!   seed 2026), dropped from a lattice into an open 0.25 m × 0.25 m box and settled for 1.5 s; the
+//!   5000-stone bed tiles that bed 5 × 5 into a 1.25 m × 1.25 m box and settles 2000 more steps. Both are
+//!   cached as stones files (JSON vertex lists with poses, FORMATS.md) in the system temp folder
+//!   (dem_bench_hull200_v1.json, dem_bench_hull5000_v1.json); setting `DEM_BENCH_STONES` to another
+//!   stones file (material "ballast", box 0..1.25 m) benches that bed instead of hull5000.
+//!   Shear histories are not in a stones file: 200 steps rebuild them before measuring.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dem::Scene;
@@ -39,6 +48,68 @@ fn run(s: &mut Scene, steps: usize) {
     for _ in 0..steps {
         s.step(dt);
     }
+}
+
+/// A settled bed of random-hull stones in an open box [0, side]² (cached as a stones file).
+fn hull_bed(tiles: usize) -> Scene {
+    let side = 0.25;
+    let big_side = side * tiles as f64;
+    let name = if tiles == 1 {
+        "dem_bench_hull200_v1.json".to_string()
+    } else {
+        format!("dem_bench_hull{}_v1.json", 200 * tiles * tiles)
+    };
+    let path = match std::env::var_os("DEM_BENCH_STONES") {
+        Some(p) if tiles > 1 => std::path::PathBuf::from(p),
+        _ => std::env::temp_dir().join(name),
+    };
+    let fresh = || boxed(Vector3::zeros(), Vector3::new(big_side, big_side, 1.0));
+    let mut big = fresh();
+    if dem::stones_file::load(&mut big, &path).is_ok() {
+        run(&mut big, 200);
+        return big;
+    }
+    let mut big = fresh();
+    let mut tile = if tiles == 1 {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
+        let spec = dem::ballast::random_hull::HullSpec::default();
+        let stones = dem::ballast::random_hull::random_hulls(&mut rng, &spec, 200).unwrap();
+        let (lo, hi) = (Vector3::zeros(), Vector3::new(side, side, 1.0));
+        let places = dem::ballast::generator::lattice_placements(&mut rng, &stones, lo, hi);
+        let mut tile = boxed(lo, hi);
+        for (p, pl) in stones.into_iter().zip(places) {
+            tile.add_body(p, pl, 0);
+        }
+        let n = (1.5 / tile.critical_dt()) as usize;
+        eprintln!("settling 200 random-hull stones: {n} steps");
+        run(&mut tile, n);
+        let _ = dem::stones_file::save(&tile, &path);
+        tile.step_count = 0;
+        return tile;
+    } else {
+        hull_bed(1)
+    };
+    tile.pairs.clear();
+    for i in 0..tiles {
+        for j in 0..tiles {
+            let off = Vector3::new(i as f64 * side, j as f64 * side, 0.0);
+            for b in &tile.bodies {
+                let k = big.add_body(
+                    tile.shapes[b.shape as usize].clone(),
+                    Placement {
+                        centroid: b.pos + off,
+                        rotation: b.ori,
+                    },
+                    0,
+                );
+                big.bodies[k as usize].vel = b.vel;
+            }
+        }
+    }
+    eprintln!("settling the tiled bed: 2000 steps");
+    run(&mut big, 2000);
+    let _ = dem::stones_file::save(&big, &path);
+    big
 }
 
 fn bed() -> Scene {
@@ -83,20 +154,25 @@ fn bed() -> Scene {
     big
 }
 
-fn bench(c: &mut Criterion) {
-    let bed = bed();
+fn describe(name: &str, bed: &Scene) {
     let m = bed.monitors();
     eprintln!(
-        "bed: {} stones, {} contacts ({:.2} per stone), {} pairs, KE {:.3e} J, max speed {:.3e} m/s",
+        "{name}: {} stones, {} contacts ({:.2} per stone), {} pairs, KE {:.3e} J, max speed {:.3e} m/s, critical dt {:.3e} s",
         bed.bodies.len(),
         m.n_contacts,
         2.0 * m.n_contacts as f64 / bed.bodies.len() as f64,
         bed.pairs.len(),
         m.kinetic_energy,
-        m.max_speed
+        m.max_speed,
+        bed.critical_dt()
     );
+}
+
+/// One step of `bed` on 1 and 2 threads.
+fn bench_steps(c: &mut Criterion, name: &str, bed: &Scene) {
+    describe(name, bed);
     let dt = bed.critical_dt();
-    let mut g = c.benchmark_group("bed5000");
+    let mut g = c.benchmark_group(name);
     g.sample_size(10);
     g.throughput(Throughput::Elements(bed.bodies.len() as u64));
     for threads in [1, 2] {
@@ -109,15 +185,25 @@ fn bench(c: &mut Criterion) {
             b.iter(|| pool.install(|| s.step(dt)))
         });
     }
+    g.finish();
+}
+
+fn bench(c: &mut Criterion) {
+    let bed = bed();
+    bench_steps(c, "bed5000", &bed);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .unwrap();
     let mut s = bed.clone();
+    let mut g = c.benchmark_group("bed5000");
+    g.sample_size(10);
     g.bench_function("broad_phase_1_thread", |b| {
         b.iter(|| pool.install(|| s.rebuild_pairs()))
     });
     g.finish();
+    bench_steps(c, "hull200", &hull_bed(1));
+    bench_steps(c, "hull5000", &hull_bed(5));
 }
 
 criterion_group!(benches, bench);

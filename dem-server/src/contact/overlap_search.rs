@@ -55,24 +55,55 @@ pub struct ReferencePair {
 impl ReferencePair {
     /// Builds the pair (deterministic).
     pub fn new() -> crate::Result<ReferencePair> {
-        use crate::ballast::generator::{random_rotation, random_stone};
+        use crate::ballast::generator::random_stone;
         use rand::SeedableRng;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
         let (a, _) = random_stone(&mut rng, 0.04, 0.7, 0.65)?;
         let (b, _) = random_stone(&mut rng, 0.04, 0.7, 0.65)?;
-        let rot_a = random_rotation(&mut rng).to_rotation_matrix().into_inner();
-        let rot_b = random_rotation(&mut rng).to_rotation_matrix().into_inner();
+        Ok(Self::placed_at_2_percent(a, b, &mut rng))
+    }
+
+    /// Two third-party-like stones (convex hulls of 27 random points on ellipsoids of length 45 mm,
+    /// so 50 triangular faces each; [`crate::ballast::random_hull`], seed 5) in random orientations,
+    /// placed with a 2 % overlap along the same direction as [`ReferencePair::new`].
+    pub fn random_hulls() -> crate::Result<ReferencePair> {
+        use crate::ballast::random_hull::{HullSpec, random_hulls};
+        use rand::SeedableRng;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let spec = HullSpec {
+            size: (0.045, 0.045),
+            points: (27, 27),
+            ..HullSpec::default()
+        };
+        let mut two = random_hulls(&mut rng, &spec, 2)?;
+        let b = two
+            .pop()
+            .ok_or_else(|| crate::DemError::InvalidShape("no hull".into()))?;
+        let a = two
+            .pop()
+            .ok_or_else(|| crate::DemError::InvalidShape("no hull".into()))?;
+        Ok(Self::placed_at_2_percent(a, b, &mut rng))
+    }
+
+    fn placed_at_2_percent(
+        a: Polyhedron,
+        b: Polyhedron,
+        rng: &mut rand_pcg::Pcg64,
+    ) -> ReferencePair {
+        use crate::ballast::generator::random_rotation;
+        let rot_a = random_rotation(rng).to_rotation_matrix().into_inner();
+        let rot_b = random_rotation(rng).to_rotation_matrix().into_inner();
         let dir = Vector3::new(0.3, 0.5, 0.8).normalize();
         let off = offset_for_overlap(&a, &b, rot_a, rot_b, dir, 0.02);
         let pos_a = Vector3::new(0.1, 0.2, 0.3);
-        Ok(ReferencePair {
+        ReferencePair {
             pos_b: pos_a + off,
             a,
             b,
             rot_a,
             rot_b,
             pos_a,
-        })
+        }
     }
 
     /// The two stones as placed bodies.
