@@ -1,6 +1,13 @@
 //! Driver for profiling and regression checks of the contact kernel.
 //! `contact_driver bench N`: runs the benchmark's stone-pair contact N times (for callgrind).
 //! `contact_driver check`: prints the bit patterns of many contacts (compare between revisions).
+//! `contact_driver dump FILE`: writes those contacts (volume, area, centroid, normal) to FILE.
+//! `contact_driver compare FILE`: compares this build's contacts with a dump of another revision:
+//!   the same contacts found, volume and centroid within 1e-12 of the stone's size (volume relative to
+//!   the overlap's own when it exceeds 1e-4 of the smaller stone's), normal within 1e-12 where the
+//!   visible-edge fit is well conditioned: overlaps above 1e-4 of the smaller stone (5 % of its size;
+//!   round-off in the vertices, ~1e-16 of the stone, grows by size/overlap in the fit) and below half of
+//!   it (a nearly enclosed stone has visible edges along a sliver only); prints the worst.
 
 use dem::ballast::generator::{random_rotation, random_stone, unit_vector};
 use dem::contact::geometry::{NormalRule, Placed, Scratch, poly_planes, poly_poly};
@@ -31,6 +38,8 @@ fn main() {
         println!("{acc:e}");
         return;
     }
+    let dump_path = (mode == "dump" || mode == "compare").then(|| args.get(2).cloned().unwrap_or_default());
+    let mut rows: Vec<[f64; 9]> = Vec::new();
     // check
     let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
     let mut s = Scratch::default();
@@ -80,7 +89,15 @@ fn main() {
             pos: pos + dir * dist,
             rot: rb,
         };
-        match poly_poly(&pa, &pb, &mut s) {
+        let vmin = a.volume.min(b.volume);
+        let r = a.radius;
+        let row = |g: &Option<dem::contact::ContactGeom>| match g {
+            Some(g) => [g.volume, g.area, g.centroid.x - pos.x, g.centroid.y - pos.y, g.centroid.z - pos.z, g.normal.x, g.normal.y, g.normal.z, vmin.min(r * r * r)],
+            None => [f64::NAN; 9],
+        };
+        let gp = poly_poly(&pa, &pb, &mut s);
+        rows.push(row(&gp));
+        match gp {
             Some(g) => {
                 n_contacts += 1;
                 hash(&mut h, g.volume);
@@ -101,7 +118,9 @@ fn main() {
         } else {
             NormalRule::VisibleEdges
         };
-        match poly_planes(&pa, &planes, pos + n * a.radius * 2.0, rule, n, &mut s) {
+        let gw = poly_planes(&pa, &planes, pos + n * a.radius * 2.0, rule, n, &mut s);
+        rows.push(row(&gw));
+        match gw {
             Some(g) => {
                 n_contacts += 1;
                 hash(&mut h, g.volume);
@@ -115,4 +134,54 @@ fn main() {
         }
     }
     println!("contacts {n_contacts} hash {h:016x}");
+    match (mode, dump_path) {
+        ("dump", Some(p)) => {
+            let text: String = rows
+                .iter()
+                .map(|r| r.iter().map(|x| format!("{:016x}", x.to_bits())).collect::<Vec<_>>().join(" ") + "\n")
+                .collect();
+            std::fs::write(&p, text).expect("cannot write the dump");
+        }
+        ("compare", Some(p)) => compare(&rows, &std::fs::read_to_string(&p).expect("cannot read the dump")),
+        _ => {}
+    }
+}
+
+/// See the module comment for the tolerances.
+fn compare(rows: &[[f64; 9]], text: &str) {
+    let theirs: Vec<Vec<f64>> = text
+        .lines()
+        .map(|l| l.split(' ').map(|w| f64::from_bits(u64::from_str_radix(w, 16).expect("bad dump"))).collect())
+        .collect();
+    assert_eq!(theirs.len(), rows.len(), "the dump holds another set of contacts");
+    let (mut only_one, mut worst_v, mut worst_c, mut worst_n, mut n) = (0, 0.0f64, 0.0f64, 0.0f64, 0);
+    for (m, t) in rows.iter().zip(&theirs) {
+        match (m[0].is_nan(), t[0].is_nan()) {
+            (true, true) => continue,
+            (false, false) => {}
+            _ => {
+                only_one += 1;
+                println!("found by one revision only: volume {:e} vs {:e} (of {:e})", m[0], t[0], m[8]);
+                continue;
+            }
+        }
+        n += 1;
+        let scale = m[8];
+        let big = t[0] > 1e-4 * scale;
+        let dv = (m[0] - t[0]).abs() / if big { t[0] } else { scale };
+        let size = scale.cbrt();
+        let dc = ((m[2] - t[2]).powi(2) + (m[3] - t[3]).powi(2) + (m[4] - t[4]).powi(2)).sqrt() / size;
+        let dn = ((m[5] - t[5]).powi(2) + (m[6] - t[6]).powi(2) + (m[7] - t[7]).powi(2)).sqrt();
+        worst_v = worst_v.max(dv);
+        worst_c = worst_c.max(dc);
+        if big && t[0] < 0.5 * scale {
+            worst_n = worst_n.max(dn);
+        }
+    }
+    println!("{n} contacts in both, {only_one} in one only; worst relative volume {worst_v:.2e}, centroid {worst_c:.2e} of the size, normal {worst_n:.2e}");
+    let ok = only_one == 0 && worst_v <= 1e-12 && worst_c <= 1e-12 && worst_n <= 1e-12;
+    println!("{}", if ok { "same to round-off" } else { "DIFFERENT beyond 1e-12" });
+    if !ok {
+        std::process::exit(1);
+    }
 }

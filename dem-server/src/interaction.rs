@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::contact::geometry::{ContactGeom, Placed, Scratch};
+use crate::contact::geometry::{ContactGeom, Facets, NO_FACET, Placed, Scratch};
 use crate::contact::law::{ContactForce, RelKin, ShearState, volumetric};
 use crate::contact::material::PairMaterial;
 use crate::contact::sat::SepAxis;
@@ -42,6 +42,8 @@ pub struct Pair {
     pub a: u32,
     pub other: Other,
     pub sep: SepAxis,
+    /// B's faces that bounded the overlap at the last step (stone pairs), clipped first next time.
+    pub facets: Facets,
     pub shear: ShearState,
     pub result: Option<PairResult>,
 }
@@ -52,6 +54,7 @@ impl Pair {
             a,
             other,
             sep: SepAxis::None,
+            facets: [NO_FACET; 4],
             shear: ShearState::default(),
             result: None,
         }
@@ -103,7 +106,7 @@ fn contact(w: &World, p: &mut Pair, s: &mut Scratch) -> Option<(ContactGeom, Cou
     match p.other {
         Other::Body(j) => {
             let bb = &w.bodies[j as usize];
-            let g = stone_stone(&pa, &placed(w, j), p.shear.active, &mut p.sep, s)?;
+            let g = stone_stone(&pa, &placed(w, j), p.shear.active, &mut p.sep, &mut p.facets, s)?;
             let m_eff = match (ba.motion, bb.motion) {
                 (Motion::Free, Motion::Free) => ba.mass * bb.mass / (ba.mass + bb.mass),
                 (Motion::Free, _) => ba.mass,

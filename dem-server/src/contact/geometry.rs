@@ -19,7 +19,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::geom::Polyhedron;
-use crate::geom::clip::{ClipOutcome, ClipPoly, is_b, label_b};
+use crate::geom::clip::{B_BIT, ClipOutcome, ClipPoly, is_b, label_b};
 use crate::geom::normal::SegmentFit;
 
 /// A polyhedron placed in the world: local point p is at `rot * p + pos`.
@@ -60,6 +60,8 @@ pub const SNAP_REL: f64 = 1e-12;
 pub struct Scratch {
     pub poly: ClipPoly,
     planes: Vec<(Vector3<f64>, f64)>,
+    order: Vec<u32>,
+    queued: Vec<bool>,
 }
 
 impl Scratch {
@@ -76,8 +78,28 @@ impl Scratch {
     }
 }
 
+/// B's faces that bounded a pair's overlap at the previous step (up to four, `NO_FACET` for none): a
+/// persistent contact clips A by them first ([`poly_poly_warm`]).
+pub type Facets = [u32; 4];
+
+/// An empty slot of [`Facets`].
+pub const NO_FACET: u32 = u32::MAX;
+
 /// Contact of two polyhedra, or `None` when they do not overlap.
 pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<ContactGeom> {
+    poly_poly_warm(a, b, &mut [NO_FACET; 4], scratch)
+}
+
+/// [`poly_poly`] that clips by B's faces `facets` first and replaces them by those bounding the overlap
+/// now. In a persistent contact these are the faces that bound it again, so the clips by the other
+/// planes find little or nothing to cut and mostly stop at the bounding-box test. The order of the clips
+/// changes the result only by round-off.
+pub fn poly_poly_warm(
+    a: &Placed,
+    b: &Placed,
+    facets: &mut Facets,
+    scratch: &mut Scratch,
+) -> Option<ContactGeom> {
     let rel = b.pos - a.pos;
     if rel.norm() > a.shape.radius + b.shape.radius {
         return None;
@@ -85,12 +107,20 @@ pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<Contac
     // Work in A's local frame: B's planes are rotated by R_Aᵀ R_B, A's vertices are used as stored.
     let rel_l = a.rot.transpose() * rel;
     let r_ab = a.rot.transpose() * b.rot;
+    // A plane's offset from A's centre is d + (R n)·x_B = d + n·(Rᵀ x_B) in B's frame; only planes that
+    // can cut A's bounding sphere need their normal rotated (the others are skipped unread).
+    let rel_b = r_ab.transpose() * rel_l;
+    let reach = a.shape.radius + SNAP_REL * a.shape.radius;
     scratch.planes.clear();
     scratch
         .planes
         .extend(b.shape.normals.iter().zip(&b.shape.offsets).map(|(n, d)| {
-            let nl = r_ab * n;
-            (nl, d + nl.dot(&rel_l))
+            let off = d + n.dot(&rel_b);
+            if off > reach {
+                (Vector3::zeros(), off)
+            } else {
+                (r_ab * n, off)
+            }
         }));
     let planes = std::mem::take(&mut scratch.planes);
     let g = clip_by_planes(
@@ -100,9 +130,19 @@ pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<Contac
         rel_l,
         NormalRule::VisibleEdges,
         Vector3::zeros(),
+        Some((b.shape, &*facets)),
     );
     scratch.planes = planes;
     let g = g?;
+    *facets = [NO_FACET; 4];
+    let mut k = 0;
+    for f in scratch.poly.faces.iter().filter(|f| is_b(f.label)) {
+        let j = f.label & !B_BIT;
+        if k < 4 && !facets[..k].contains(&j) {
+            facets[k] = j;
+            k += 1;
+        }
+    }
     (g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9)).then_some(g)
 }
 
@@ -129,6 +169,7 @@ pub fn poly_planes(
         rt * (b_point - a.pos),
         rule,
         rt * normal,
+        None,
     );
     scratch.planes = planes;
     g
@@ -143,6 +184,7 @@ fn clip_by_planes(
     b_rel: Vector3<f64>,
     rule: NormalRule,
     fixed_normal: Vector3<f64>,
+    b_faces: Option<(&Polyhedron, &Facets)>,
 ) -> Option<ContactGeom> {
     let r = a.shape.radius;
     let eps = SNAP_REL * r;
@@ -160,8 +202,35 @@ fn clip_by_planes(
         }
     }
     let mut loaded = false;
-    let order = std::iter::once(first).chain((0..planes.len()).filter(|&j| j != first));
-    for j in order.take(planes.len()) {
+    // For a polyhedron B, the faces that bounded the overlap at the previous step go first, then the
+    // deepest and the faces next to it, which bound the overlap around it: the planes after them find
+    // little to cut, and the bounding-box test rejects most of them.
+    let mut order = std::mem::take(&mut scratch.order);
+    let queued = &mut scratch.queued;
+    order.clear();
+    queued.clear();
+    queued.resize(planes.len(), false);
+    if let Some((_, facets)) = b_faces {
+        for &j in facets.iter().filter(|&&j| (j as usize) < planes.len()) {
+            if !std::mem::replace(&mut queued[j as usize], true) {
+                order.push(j);
+            }
+        }
+    }
+    if !std::mem::replace(&mut queued[first], true) {
+        order.push(first as u32);
+    }
+    if let Some((b, _)) = b_faces {
+        for &g in &b.face_nbr[b.face_range(first)] {
+            if !std::mem::replace(&mut queued[g as usize], true) {
+                order.push(g);
+            }
+        }
+    }
+    order.extend((0..planes.len() as u32).filter(|&j| !queued[j as usize]));
+    let mut empty = false;
+    for &j in &order {
+        let j = j as usize;
         let (n, d) = &planes[j];
         if *d > r + eps {
             continue;
@@ -171,8 +240,13 @@ fn clip_by_planes(
             loaded = true;
         }
         if scratch.poly.clip(n, *d, label_b(j as u32), eps) == ClipOutcome::Empty {
-            return None;
+            empty = true;
+            break;
         }
+    }
+    scratch.order = order;
+    if empty {
+        return None;
     }
     if !loaded {
         // A lies strictly inside every plane's sphere test: A is entirely inside B.

@@ -1,24 +1,26 @@
 //! Stone–stone query: the overlap of two placed convex polyhedra.
 
-use super::geometry::{ContactGeom, Placed, Scratch, poly_poly};
+use super::geometry::{ContactGeom, Facets, Placed, Scratch, poly_poly_warm};
 use super::sat::{SepAxis, separated};
 
 /// Contact geometry of stones A and B (world frame): volume, centroid and area of the polyhedron A ∩ B, normal
-/// from A to B by the visible-edge rule ([`poly_poly`]); `None` when they do not overlap.
+/// from A to B by the visible-edge rule ([`super::geometry::poly_poly`]); `None` when they do not overlap.
 ///
 /// A pair in overlap at the previous step (`was_in_contact`) is clipped directly (the clip finds separation
 /// itself); a pair that was apart first tries the separating-axis test with its cached axis `sep` (updated),
-/// which is cheap when the pair stays apart.
+/// which is cheap when the pair stays apart. `facets` are B's faces that bounded the overlap last time,
+/// clipped first and updated ([`poly_poly_warm`]).
 pub fn stone_stone(
     a: &Placed,
     b: &Placed,
     was_in_contact: bool,
     sep: &mut SepAxis,
+    facets: &mut Facets,
     scratch: &mut Scratch,
 ) -> Option<ContactGeom> {
     if !was_in_contact && separated(a, b, sep) {
         None
     } else {
-        poly_poly(a, b, scratch)
+        poly_poly_warm(a, b, facets, scratch)
     }
 }
