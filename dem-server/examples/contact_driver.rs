@@ -3,14 +3,14 @@
 //! `contact_driver check`: prints the bit patterns of many contacts (compare between revisions).
 //! `contact_driver dump FILE`: writes those contacts (volume, area, centroid, normal) to FILE.
 //! `contact_driver compare FILE`: compares this build's contacts with a dump of another revision:
-//!   the same contacts found, volume and centroid within 1e-12 of the stone's size (volume relative to
-//!   the overlap's own when it exceeds 1e-4 of the smaller stone's), normal within 1e-12 where the
+//!   the same contacts found, volume within 1e-12 of itself plus a layer of the snapping tolerance
+//!   (SNAP_REL·r) over its projected area, centroid within 1e-12 of the stone's size, normal within 1e-12 where the
 //!   visible-edge fit is well conditioned: overlaps above 1e-4 of the smaller stone (5 % of its size;
 //!   round-off in the vertices, ~1e-16 of the stone, grows by size/overlap in the fit) and below half of
 //!   it (a nearly enclosed stone has visible edges along a sliver only); prints the worst.
 
 use dem::ballast::generator::{random_rotation, random_stone, unit_vector};
-use dem::contact::geometry::{NormalRule, Placed, Scratch, poly_planes, poly_poly};
+use dem::contact::geometry::{NormalRule, Placed, SNAP_REL, Scratch, poly_planes, poly_poly};
 use dem::contact::overlap_search::ReferencePair;
 use dem::geom::Polyhedron;
 use nalgebra::{Matrix3, Vector3};
@@ -57,6 +57,15 @@ fn main() {
     let mut shapes: Vec<Polyhedron> = (0..12)
         .map(|_| random_stone(&mut rng, 0.04, 0.7, 0.65).unwrap().0)
         .collect();
+    // Stones we did not design: random hulls with 36–56 triangles.
+    shapes.extend(
+        dem::ballast::random_hull::random_hulls(
+            &mut rng,
+            &dem::ballast::random_hull::HullSpec::default(),
+            6,
+        )
+        .unwrap(),
+    );
     shapes.push(cube.clone());
     shapes.push(cube.scaled(0.5));
     for it in 0..20000 {
@@ -168,18 +177,21 @@ fn compare(rows: &[[f64; 9]], text: &str) {
         n += 1;
         let scale = m[8];
         let big = t[0] > 1e-4 * scale;
-        let dv = (m[0] - t[0]).abs() / if big { t[0] } else { scale };
         let size = scale.cbrt();
         let dc = ((m[2] - t[2]).powi(2) + (m[3] - t[3]).powi(2) + (m[4] - t[4]).powi(2)).sqrt() / size;
         let dn = ((m[5] - t[5]).powi(2) + (m[6] - t[6]).powi(2) + (m[7] - t[7]).powi(2)).sqrt();
-        worst_v = worst_v.max(dv);
+        // Round-off, and the snapping: a vertex within SNAP_REL·r of a plane is moved onto it, and which
+        // ones are depends on the order of the cuts, so the volume may move by a layer that thin over
+        // the overlap's projected area (r ≈ size).
+        let tol_v = 1e-12 * t[0] + SNAP_REL * size * t[1];
+        worst_v = worst_v.max((m[0] - t[0]).abs() / tol_v);
         worst_c = worst_c.max(dc);
         if big && t[0] < 0.5 * scale {
             worst_n = worst_n.max(dn);
         }
     }
-    println!("{n} contacts in both, {only_one} in one only; worst relative volume {worst_v:.2e}, centroid {worst_c:.2e} of the size, normal {worst_n:.2e}");
-    let ok = only_one == 0 && worst_v <= 1e-12 && worst_c <= 1e-12 && worst_n <= 1e-12;
+    println!("{n} contacts in both, {only_one} in one only; worst volume difference {worst_v:.2e} of its tolerance, centroid {worst_c:.2e} of the size, normal {worst_n:.2e}");
+    let ok = only_one == 0 && worst_v <= 1.0 && worst_c <= 1e-12 && worst_n <= 1e-12;
     println!("{}", if ok { "same to round-off" } else { "DIFFERENT beyond 1e-12" });
     if !ok {
         std::process::exit(1);
