@@ -29,8 +29,10 @@ pub struct Container {
     pub open_top: bool,
 }
 
-/// Safety factor of [`Scene::critical_dt`].
-pub const DT_SAFETY: f64 = 0.2;
+/// Safety factor of [`Scene::critical_dt`] on the leap-frog limit ω·dt = 2 of the stiffest contact a
+/// stone can make: 0.5 leaves room for four such contacts on one stone at once (the frequency of a
+/// stone between c equal springs grows as √c).
+pub const DT_SAFETY: f64 = 0.5;
 
 /// The complete state of a DEM simulation (everything a checkpoint needs).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -222,11 +224,17 @@ impl Scene {
         Ok(())
     }
 
-    /// Largest stable step (s): 0.2·min over free stones of √(m/K) (translation), √(I_min/(K·r²)) (rotation
-    /// about the weakest principal axis with the lever arm r = circumscribed radius) and √(m/ks), where
-    /// K = kn·A_max is the face-on stiffness of the stone's largest face against the stiffest partner material.
-    /// The factor 0.2 (ω·dt ≤ 0.2, ~30 steps per period) leaves room for several simultaneous contacts
-    /// (leap-frog is stable up to ω·dt = 2). `f64::INFINITY` when no stone is free.
+    /// Largest stable step (s): `DT_SAFETY` × min over free stones of 2/ω, the leap-frog limit of the
+    /// stiffest single contact the stone can make (`f64::INFINITY` when no stone is free).
+    ///
+    /// The volumetric law's normal stiffness is dFn/dδ = kn·A, A the overlap's area projected on the
+    /// normal. For the small overlaps of a bed A is at most the area of a face lying flat on the partner,
+    /// so each face f is taken in turn, flat on the stiffest partner material: K_f = kn·A_f, acting
+    /// along the face normal n at a point p of the face. The point
+    /// of action moves under that force as a mass 1/w with w = 1/m + (p×n)ᵀ I⁻¹ (p×n) (translation plus
+    /// rotation about the centroid, I the principal inertia), largest at a corner of the face; a partner
+    /// at most as mobile doubles w: ω_f² = 2·K_f·w_f. The shear spring (ks in N/m) the same way with the
+    /// lever arm bounded by the circumscribed radius r about the weakest axis: ω_s² = 2·ks·(1/m + r²/I_min).
     pub fn critical_dt(&self) -> f64 {
         let n = self.materials.len();
         let mut dt = f64::INFINITY;
@@ -237,15 +245,25 @@ impl Scene {
                 (a.max(p.kn), c.max(p.ks))
             });
             let shape = &self.shapes[b.shape as usize];
-            let k = kn * shape.max_face_area();
+            let inv_m = 1.0 / b.mass;
+            let inv_i = b.inertia.map(|x| 1.0 / x);
+            let mut w2: f64 = 0.0;
+            for f in 0..shape.n_faces() {
+                let nf = shape.normals[f];
+                let corners = &shape.face_verts[shape.face_range(f)];
+                let rot = corners
+                    .iter()
+                    .map(|&v| {
+                        let l = shape.vertices[v as usize].cross(&nf);
+                        l.component_mul(&l).dot(&inv_i)
+                    })
+                    .fold(0.0, f64::max);
+                w2 = w2.max(2.0 * kn * shape.face_area(f) * (inv_m + rot));
+            }
             let r = shape.radius;
-            dt = dt
-                .min((b.mass / k).sqrt())
-                .min((b.inertia.min() / (k * r * r)).sqrt());
-            if ks > 0.0 {
-                dt = dt
-                    .min((b.mass / ks).sqrt())
-                    .min((b.inertia.min() / (ks * r * r)).sqrt());
+            w2 = w2.max(2.0 * ks * (inv_m + r * r * inv_i.max()));
+            if w2 > 0.0 {
+                dt = dt.min(2.0 / w2.sqrt());
             }
         }
         DT_SAFETY * dt

@@ -192,21 +192,17 @@ impl Polyhedron {
         hi - lo
     }
 
-    /// Largest face area (m²).
-    pub fn max_face_area(&self) -> f64 {
-        (0..self.n_faces())
-            .map(|f| {
-                let l = &self.face_verts[self.face_range(f)];
-                let a = self.vertices[l[0] as usize];
-                let mut s = Vector3::zeros();
-                for k in 1..l.len() - 1 {
-                    s += (self.vertices[l[k] as usize] - a)
-                        .cross(&(self.vertices[l[k + 1] as usize] - a));
-                }
-                0.5 * s.norm()
-            })
-            .fold(0.0, f64::max)
+    /// Area of face f (m²).
+    pub fn face_area(&self, f: usize) -> f64 {
+        let l = &self.face_verts[self.face_range(f)];
+        let a = self.vertices[l[0] as usize];
+        let mut s = Vector3::zeros();
+        for k in 1..l.len() - 1 {
+            s += (self.vertices[l[k] as usize] - a).cross(&(self.vertices[l[k + 1] as usize] - a));
+        }
+        0.5 * s.norm()
     }
+
 }
 
 fn extent(verts: &[Vector3<f64>]) -> f64 {
