@@ -3,8 +3,8 @@
 //!
 //! - `bed5000`, our own stones: 250 EN 13450 31.5/50 stones deposited under gravity in a 0.45 m × 0.45 m
 //!   box for 2.5 s, then tiled 5 × 4 into a 2.25 m × 1.8 m box (5000 stones) and settled for 2000 more
-//!   steps so that contacts form across the tile borders. Cached in the system temp folder
-//!   (dem_bench_bed_v3.bin, a checkpoint).
+//!   steps so that contacts form across the tile borders. Cached in the system temp folder as a stones
+//!   file (dem_bench_bed5000_v4.json; 200 steps rebuild the shear histories, as for the hull beds).
 //! - `hull200` and `hull5000`, stones we did not design: convex hulls of 20–30 random points on
 //!   ellipsoids 1 : 0.8 : 0.6 of length 31.5–50 mm (36–56 triangles each, [`dem::ballast::random_hull`],
 //!   seed 2026), dropped from a lattice into an open 0.25 m × 0.25 m box and settled for 1.5 s; the
@@ -113,14 +113,15 @@ fn hull_bed(tiles: usize) -> Scene {
 }
 
 fn bed() -> Scene {
-    let path = std::env::temp_dir().join("dem_bench_bed_v3.bin");
+    let path = std::env::temp_dir().join("dem_bench_bed5000_v4.json");
     let (tx, ty) = (0.45, 0.45);
-    let mut big = boxed(Vector3::zeros(), Vector3::new(5.0 * tx, 4.0 * ty, 1.0));
-    if let Ok(bytes) = std::fs::read(&path)
-        && big.restore_state(&bytes).is_ok()
-    {
+    let fresh = || boxed(Vector3::zeros(), Vector3::new(5.0 * tx, 4.0 * ty, 1.0));
+    let mut big = fresh();
+    if dem::stones_file::load(&mut big, &path).is_ok() {
+        run(&mut big, 200);
         return big;
     }
+    let mut big = fresh();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(2024);
     let spec = dem::ballast::generator::StoneSpec::default();
     let stones = dem::ballast::generator::random_stones(&mut rng, &spec, 250).unwrap();
@@ -150,7 +151,7 @@ fn bed() -> Scene {
         }
     }
     run(&mut big, 2000);
-    let _ = std::fs::write(&path, big.save_state());
+    let _ = dem::stones_file::save(&big, &path);
     big
 }
 

@@ -38,7 +38,8 @@ fn main() {
         println!("{acc:e}");
         return;
     }
-    let dump_path = (mode == "dump" || mode == "compare").then(|| args.get(2).cloned().unwrap_or_default());
+    let dump_path =
+        (mode == "dump" || mode == "compare").then(|| args.get(2).cloned().unwrap_or_default());
     let mut rows: Vec<[f64; 9]> = Vec::new();
     // check
     let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
@@ -101,7 +102,17 @@ fn main() {
         let vmin = a.volume.min(b.volume);
         let r = a.radius;
         let row = |g: &Option<dem::contact::ContactGeom>| match g {
-            Some(g) => [g.volume, g.area, g.centroid.x - pos.x, g.centroid.y - pos.y, g.centroid.z - pos.z, g.normal.x, g.normal.y, g.normal.z, vmin.min(r * r * r)],
+            Some(g) => [
+                g.volume,
+                g.area,
+                g.centroid.x - pos.x,
+                g.centroid.y - pos.y,
+                g.centroid.z - pos.z,
+                g.normal.x,
+                g.normal.y,
+                g.normal.z,
+                vmin.min(r * r * r),
+            ],
             None => [f64::NAN; 9],
         };
         let gp = poly_poly(&pa, &pb, &mut s);
@@ -147,11 +158,20 @@ fn main() {
         ("dump", Some(p)) => {
             let text: String = rows
                 .iter()
-                .map(|r| r.iter().map(|x| format!("{:016x}", x.to_bits())).collect::<Vec<_>>().join(" ") + "\n")
+                .map(|r| {
+                    r.iter()
+                        .map(|x| format!("{:016x}", x.to_bits()))
+                        .collect::<Vec<_>>()
+                        .join(" ")
+                        + "\n"
+                })
                 .collect();
             std::fs::write(&p, text).expect("cannot write the dump");
         }
-        ("compare", Some(p)) => compare(&rows, &std::fs::read_to_string(&p).expect("cannot read the dump")),
+        ("compare", Some(p)) => compare(
+            &rows,
+            &std::fs::read_to_string(&p).expect("cannot read the dump"),
+        ),
         _ => {}
     }
 }
@@ -160,17 +180,29 @@ fn main() {
 fn compare(rows: &[[f64; 9]], text: &str) {
     let theirs: Vec<Vec<f64>> = text
         .lines()
-        .map(|l| l.split(' ').map(|w| f64::from_bits(u64::from_str_radix(w, 16).expect("bad dump"))).collect())
+        .map(|l| {
+            l.split(' ')
+                .map(|w| f64::from_bits(u64::from_str_radix(w, 16).expect("bad dump")))
+                .collect()
+        })
         .collect();
-    assert_eq!(theirs.len(), rows.len(), "the dump holds another set of contacts");
-    let (mut only_one, mut worst_v, mut worst_c, mut worst_n, mut n) = (0, 0.0f64, 0.0f64, 0.0f64, 0);
+    assert_eq!(
+        theirs.len(),
+        rows.len(),
+        "the dump holds another set of contacts"
+    );
+    let (mut only_one, mut worst_v, mut worst_c, mut worst_n, mut n) =
+        (0, 0.0f64, 0.0f64, 0.0f64, 0);
     for (m, t) in rows.iter().zip(&theirs) {
         match (m[0].is_nan(), t[0].is_nan()) {
             (true, true) => continue,
             (false, false) => {}
             _ => {
                 only_one += 1;
-                println!("found by one revision only: volume {:e} vs {:e} (of {:e})", m[0], t[0], m[8]);
+                println!(
+                    "found by one revision only: volume {:e} vs {:e} (of {:e})",
+                    m[0], t[0], m[8]
+                );
                 continue;
             }
         }
@@ -178,7 +210,8 @@ fn compare(rows: &[[f64; 9]], text: &str) {
         let scale = m[8];
         let big = t[0] > 1e-4 * scale;
         let size = scale.cbrt();
-        let dc = ((m[2] - t[2]).powi(2) + (m[3] - t[3]).powi(2) + (m[4] - t[4]).powi(2)).sqrt() / size;
+        let dc =
+            ((m[2] - t[2]).powi(2) + (m[3] - t[3]).powi(2) + (m[4] - t[4]).powi(2)).sqrt() / size;
         let dn = ((m[5] - t[5]).powi(2) + (m[6] - t[6]).powi(2) + (m[7] - t[7]).powi(2)).sqrt();
         // Round-off, and the snapping: a vertex within SNAP_REL·r of a plane is moved onto it, and which
         // ones are depends on the order of the cuts, so the volume may move by a layer that thin over
@@ -190,9 +223,18 @@ fn compare(rows: &[[f64; 9]], text: &str) {
             worst_n = worst_n.max(dn);
         }
     }
-    println!("{n} contacts in both, {only_one} in one only; worst volume difference {worst_v:.2e} of its tolerance, centroid {worst_c:.2e} of the size, normal {worst_n:.2e}");
+    println!(
+        "{n} contacts in both, {only_one} in one only; worst volume difference {worst_v:.2e} of its tolerance, centroid {worst_c:.2e} of the size, normal {worst_n:.2e}"
+    );
     let ok = only_one == 0 && worst_v <= 1.0 && worst_c <= 1e-12 && worst_n <= 1e-12;
-    println!("{}", if ok { "same to round-off" } else { "DIFFERENT beyond 1e-12" });
+    println!(
+        "{}",
+        if ok {
+            "same to round-off"
+        } else {
+            "DIFFERENT beyond 1e-12"
+        }
+    );
     if !ok {
         std::process::exit(1);
     }

@@ -106,7 +106,14 @@ fn contact(w: &World, p: &mut Pair, s: &mut Scratch) -> Option<(ContactGeom, Cou
     match p.other {
         Other::Body(j) => {
             let bb = &w.bodies[j as usize];
-            let g = stone_stone(&pa, &placed(w, j), p.shear.active, &mut p.sep, &mut p.facets, s)?;
+            let g = stone_stone(
+                &pa,
+                &placed(w, j),
+                p.shear.active,
+                &mut p.sep,
+                &mut p.facets,
+                s,
+            )?;
             let m_eff = match (ba.motion, bb.motion) {
                 (Motion::Free, Motion::Free) => ba.mass * bb.mass / (ba.mass + bb.mass),
                 (Motion::Free, _) => ba.mass,

@@ -122,5 +122,9 @@ fn reported_step_keeps_a_bed_of_random_hulls_bounded_for_1e5_steps() {
         m.kinetic_energy, m.max_speed
     );
     assert!(worst <= 1e-12 * e0.abs(), "energy grew by {worst:e} J");
-    assert!(s.bodies.iter().all(|b| b.pos.z > 0.0 && b.pos.x > 0.0 && b.pos.x < 0.12));
+    assert!(
+        s.bodies
+            .iter()
+            .all(|b| b.pos.z > 0.0 && b.pos.x > 0.0 && b.pos.x < 0.12)
+    );
 }

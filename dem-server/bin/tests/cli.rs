@@ -75,3 +75,32 @@ fn contact_command_face_face_and_triangle() {
     );
     assert_eq!(run(&j)["contact"], false);
 }
+
+/// `dem-server simulate` refuses a `[run] dt` above the scene's critical step, by the rule and with the
+/// message the orchestrator uses (`cosim_timestep::choose_dt`), naming the table; nothing is simulated.
+#[test]
+fn simulate_refuses_a_dt_above_the_critical_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let example =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/deposition.toml");
+    let text = std::fs::read_to_string(&example).unwrap();
+    let text = text
+        .replace("count = 150", "count = 5")
+        .replace("[run]\n", "[run]\ndt = 1e-3\n");
+    assert!(text.contains("dt = 1e-3"));
+    let cfg = dir.path().join("sim.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_dem-server"))
+        .arg("simulate")
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.path().join("out"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "accepted: {err}");
+    assert!(
+        err.contains("[run] dt = 1e-3 s exceeds the critical time step"),
+        "{err}"
+    );
+}

@@ -202,7 +202,6 @@ impl Polyhedron {
         }
         0.5 * s.norm()
     }
-
 }
 
 fn extent(verts: &[Vector3<f64>]) -> f64 {
