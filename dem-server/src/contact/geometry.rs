@@ -217,10 +217,11 @@ fn clip_by_planes(
             }
         }
     }
-    if !std::mem::replace(&mut queued[first], true) {
+    // Without planes there is nothing to order (A is then loaded whole below).
+    if !planes.is_empty() && !std::mem::replace(&mut queued[first], true) {
         order.push(first as u32);
     }
-    if let Some((b, _)) = b_faces {
+    if let Some((b, _)) = b_faces.filter(|_| !planes.is_empty()) {
         for &g in &b.face_nbr[b.face_range(first)] {
             if !std::mem::replace(&mut queued[g as usize], true) {
                 order.push(g);
