@@ -17,11 +17,12 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use dem::Scene;
 use dem::contact::Material;
-use dem::geom::Placement;
+use dem::geom::{Placement, Polyhedron};
 use dem::scene::Container;
 use dem::wall::box_walls;
 use nalgebra::Vector3;
 use rand::SeedableRng;
+use std::path::{Path, PathBuf};
 
 fn materials() -> Vec<Material> {
     vec![
@@ -50,49 +51,47 @@ fn run(s: &mut Scene, steps: usize) {
     }
 }
 
-/// A settled bed of random-hull stones in an open box [0, side]² (cached as a stones file).
-fn hull_bed(tiles: usize) -> Scene {
-    let side = 0.25;
-    let big_side = side * tiles as f64;
-    let name = if tiles == 1 {
-        "dem_bench_hull200_v1.json".to_string()
-    } else {
-        format!("dem_bench_hull{}_v1.json", 200 * tiles * tiles)
-    };
-    let path = match std::env::var_os("DEM_BENCH_STONES") {
-        Some(p) if tiles > 1 => std::path::PathBuf::from(p),
-        _ => std::env::temp_dir().join(name),
-    };
-    let fresh = || boxed(Vector3::zeros(), Vector3::new(big_side, big_side, 1.0));
-    let mut big = fresh();
-    if dem::stones_file::load(&mut big, &path).is_ok() {
-        run(&mut big, 200);
-        return big;
+/// The bed cached at `path` in an open box of footprint `size`, with 200 steps to rebuild the shear
+/// histories a stones file does not hold; `None` when there is none.
+fn cached(path: &Path, size: (f64, f64)) -> Option<Scene> {
+    let mut s = boxed(Vector3::zeros(), Vector3::new(size.0, size.1, 1.0));
+    dem::stones_file::load(&mut s, path).ok()?;
+    run(&mut s, 200);
+    Some(s)
+}
+
+/// `stones` placed on a lattice (randomly rotated by `rng`) in an open box of footprint `size`, dropped
+/// and settled for `duration` s.
+fn dropped(
+    rng: &mut rand_pcg::Pcg64,
+    stones: Vec<Polyhedron>,
+    size: (f64, f64),
+    duration: f64,
+) -> Scene {
+    let (lo, hi) = (Vector3::zeros(), Vector3::new(size.0, size.1, 1.0));
+    let places = dem::ballast::generator::lattice_placements(rng, &stones, lo, hi);
+    let mut tile = boxed(lo, hi);
+    let count = stones.len();
+    for (p, pl) in stones.into_iter().zip(places) {
+        tile.add_body(p, pl, 0);
     }
-    let mut big = fresh();
-    let mut tile = if tiles == 1 {
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
-        let spec = dem::ballast::random_hull::HullSpec::default();
-        let stones = dem::ballast::random_hull::random_hulls(&mut rng, &spec, 200).unwrap();
-        let (lo, hi) = (Vector3::zeros(), Vector3::new(side, side, 1.0));
-        let places = dem::ballast::generator::lattice_placements(&mut rng, &stones, lo, hi);
-        let mut tile = boxed(lo, hi);
-        for (p, pl) in stones.into_iter().zip(places) {
-            tile.add_body(p, pl, 0);
-        }
-        let n = (1.5 / tile.critical_dt()) as usize;
-        eprintln!("settling 200 random-hull stones: {n} steps");
-        run(&mut tile, n);
-        let _ = dem::stones_file::save(&tile, &path);
-        tile.step_count = 0;
-        return tile;
-    } else {
-        hull_bed(1)
-    };
-    tile.pairs.clear();
-    for i in 0..tiles {
-        for j in 0..tiles {
-            let off = Vector3::new(i as f64 * side, j as f64 * side, 0.0);
+    let n = (duration / tile.critical_dt()) as usize;
+    eprintln!("settling {count} dropped stones: {n} steps");
+    run(&mut tile, n);
+    tile
+}
+
+/// `tile`'s stones (footprint `pitch`) repeated `nx` × `ny` times into one open box, with their
+/// velocities, and settled for 2000 steps so that contacts form across the tile borders.
+fn tiled(tile: &Scene, pitch: (f64, f64), nx: usize, ny: usize) -> Scene {
+    let (tx, ty) = pitch;
+    let mut big = boxed(
+        Vector3::zeros(),
+        Vector3::new(nx as f64 * tx, ny as f64 * ty, 1.0),
+    );
+    for i in 0..nx {
+        for j in 0..ny {
+            let off = Vector3::new(i as f64 * tx, j as f64 * ty, 0.0);
             for b in &tile.bodies {
                 let k = big.add_body(
                     tile.shapes[b.shape as usize].clone(),
@@ -108,49 +107,52 @@ fn hull_bed(tiles: usize) -> Scene {
     }
     eprintln!("settling the tiled bed: 2000 steps");
     run(&mut big, 2000);
+    big
+}
+
+/// The settled bed of 200 random-hull stones in an open 0.25 m box.
+fn hull200() -> Scene {
+    let (side, path) = (0.25, std::env::temp_dir().join("dem_bench_hull200_v1.json"));
+    if let Some(s) = cached(&path, (side, side)) {
+        return s;
+    }
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
+    let spec = dem::ballast::random_hull::HullSpec::default();
+    let stones = dem::ballast::random_hull::random_hulls(&mut rng, &spec, 200).unwrap();
+    let mut tile = dropped(&mut rng, stones, (side, side), 1.5);
+    let _ = dem::stones_file::save(&tile, &path);
+    tile.step_count = 0;
+    tile
+}
+
+/// hull200 tiled 5 × 5, or the stones file `DEM_BENCH_STONES` names (box 0..1.25 m).
+fn hull5000() -> Scene {
+    let path = std::env::var_os("DEM_BENCH_STONES").map_or_else(
+        || std::env::temp_dir().join("dem_bench_hull5000_v1.json"),
+        PathBuf::from,
+    );
+    if let Some(s) = cached(&path, (1.25, 1.25)) {
+        return s;
+    }
+    let big = tiled(&hull200(), (0.25, 0.25), 5, 5);
     let _ = dem::stones_file::save(&big, &path);
     big
 }
 
+/// The settled bed of 5000 of our own stones (250 deposited in a 0.45 m box, tiled 5 × 4).
 fn bed() -> Scene {
-    let path = std::env::temp_dir().join("dem_bench_bed5000_v4.json");
-    let (tx, ty) = (0.45, 0.45);
-    let fresh = || boxed(Vector3::zeros(), Vector3::new(5.0 * tx, 4.0 * ty, 1.0));
-    let mut big = fresh();
-    if dem::stones_file::load(&mut big, &path).is_ok() {
-        run(&mut big, 200);
-        return big;
+    let (pitch, path) = (
+        (0.45, 0.45),
+        std::env::temp_dir().join("dem_bench_bed5000_v4.json"),
+    );
+    if let Some(s) = cached(&path, (5.0 * pitch.0, 4.0 * pitch.1)) {
+        return s;
     }
-    let mut big = fresh();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(2024);
     let spec = dem::ballast::generator::StoneSpec::default();
     let stones = dem::ballast::generator::random_stones(&mut rng, &spec, 250).unwrap();
-    let (lo, hi) = (Vector3::zeros(), Vector3::new(tx, ty, 1.0));
-    let places = dem::ballast::generator::lattice_placements(&mut rng, &stones, lo, hi);
-    let mut tile = boxed(lo, hi);
-    for (p, pl) in stones.into_iter().zip(places) {
-        tile.add_body(p, pl, 0);
-    }
-    let n = (2.5 / tile.critical_dt()) as usize;
-    eprintln!("depositing the 250-stone tile: {n} steps");
-    run(&mut tile, n);
-    for i in 0..5 {
-        for j in 0..4 {
-            let off = Vector3::new(i as f64 * tx, j as f64 * ty, 0.0);
-            for b in &tile.bodies {
-                let k = big.add_body(
-                    tile.shapes[b.shape as usize].clone(),
-                    Placement {
-                        centroid: b.pos + off,
-                        rotation: b.ori,
-                    },
-                    0,
-                );
-                big.bodies[k as usize].vel = b.vel;
-            }
-        }
-    }
-    run(&mut big, 2000);
+    let tile = dropped(&mut rng, stones, pitch, 2.5);
+    let big = tiled(&tile, pitch, 5, 4);
     let _ = dem::stones_file::save(&big, &path);
     big
 }
@@ -203,8 +205,8 @@ fn bench(c: &mut Criterion) {
         b.iter(|| pool.install(|| s.rebuild_pairs()))
     });
     g.finish();
-    bench_steps(c, "hull200", &hull_bed(1));
-    bench_steps(c, "hull5000", &hull_bed(5));
+    bench_steps(c, "hull200", &hull200());
+    bench_steps(c, "hull5000", &hull5000());
 }
 
 criterion_group!(benches, bench);

@@ -1,11 +1,9 @@
 //! Coming to rest: a loose heap of stones we did not design, dropped into a box, settles under Cundall
 //! damping and stays where it settled.
 
+mod common;
+use common::hull_heap;
 use dem::Scene;
-use dem::ballast::generator::lattice_placements;
-use dem::ballast::random_hull::{HullSpec, random_hulls};
-use dem::contact::Material;
-use dem::wall::box_walls;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 
@@ -20,21 +18,7 @@ use rand::SeedableRng;
 /// 2e-5 m in 0.2 s.
 #[test]
 fn heap_of_random_hulls_comes_to_rest_within_1_5_s_and_stays() {
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
-    let stones = random_hulls(&mut rng, &HullSpec::default(), 200).unwrap();
-    let (lo, hi) = (Vector3::zeros(), Vector3::new(0.25, 0.25, 1.0));
-    let places = lattice_placements(&mut rng, &stones, lo, hi);
-    let mats = vec![
-        Material::new("ballast", 1e10, 1e-4, 0.6, 2700.0),
-        Material::new("steel", 1e11, 1e-5, 0.4, 7800.0),
-    ];
-    let mut s = Scene::new(mats, Vector3::new(0.0, 0.0, -9.81), 0.3, 0.002).unwrap();
-    for w in box_walls(lo, hi, true, 1) {
-        s.add_wall(w);
-    }
-    for (p, pl) in stones.into_iter().zip(places) {
-        s.add_body(p, pl, 0);
-    }
+    let mut s = hull_heap(&mut rand_pcg::Pcg64::seed_from_u64(2026), 200, 0.25);
     let dt = s.critical_dt();
     let rest = |s: &Scene| {
         let m = s.monitors();

@@ -5,13 +5,11 @@
 mod common;
 use common::*;
 use dem::Scene;
-use dem::ballast::generator::lattice_placements;
-use dem::ballast::random_hull::{HullSpec, random_hulls};
 use dem::contact::Material;
 use dem::contact::material::combine;
 use dem::geom::Placement;
 use dem::scene::DT_SAFETY;
-use dem::wall::{Wall, box_walls};
+use dem::wall::Wall;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// Largest deviation (m) of an undamped cube (edge a, resting face-down on a wall under gravity) from
@@ -88,22 +86,8 @@ fn face_on_contact_is_stable_below_and_unstable_above_the_leapfrog_limit() {
 /// stones must stay in the box.
 #[test]
 fn reported_step_keeps_a_bed_of_random_hulls_bounded_for_1e5_steps() {
-    let mut rng = rng(11);
-    let stones = random_hulls(&mut rng, &HullSpec::default(), 60).unwrap();
-    let (lo, hi) = (Vector3::zeros(), Vector3::new(0.12, 0.12, 1.0));
-    let places = lattice_placements(&mut rng, &stones, lo, hi);
-    let mats = vec![
-        Material::new("ballast", 1e10, 1e-4, 0.6, 2700.0),
-        Material::new("steel", 1e11, 1e-5, 0.4, 7800.0),
-    ];
     let g = 9.81;
-    let mut s = Scene::new(mats, Vector3::new(0.0, 0.0, -g), 0.3, 0.002).unwrap();
-    for w in box_walls(lo, hi, true, 1) {
-        s.add_wall(w);
-    }
-    for (p, pl) in stones.into_iter().zip(places) {
-        s.add_body(p, pl, 0);
-    }
+    let mut s = hull_heap(&mut rng(11), 60, 0.12);
     let energy = |s: &Scene| -> f64 {
         s.monitors().kinetic_energy + s.bodies.iter().map(|b| b.mass * g * b.pos.z).sum::<f64>()
     };
