@@ -29,23 +29,15 @@ enum Cmd {
         /// Run folder (default: runs/<scenario name>-<run id>). Must not exist or be empty.
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Run id used in shared-memory names (default: generated, unique on this machine).
-        #[arg(long)]
-        run_id: Option<String>,
-        /// No progress bar; only warnings and errors on the terminal.
-        #[arg(long, short)]
-        quiet: bool,
+        #[command(flatten)]
+        how: How,
     },
     /// Continue an interrupted or failed run from its latest checkpoint, in the same run folder.
     Resume {
         /// The run folder of the earlier run.
         run_dir: PathBuf,
-        /// Run id used in shared-memory names (default: generated).
-        #[arg(long)]
-        run_id: Option<String>,
-        /// No progress bar; only warnings and errors on the terminal.
-        #[arg(long, short)]
-        quiet: bool,
+        #[command(flatten)]
+        how: How,
     },
     /// Validate a scenario: the orchestrator's part, then each participant's (`--check`).
     Check {
@@ -54,20 +46,34 @@ enum Cmd {
     },
 }
 
+/// How to run, for `run` and `resume` alike.
+#[derive(clap::Args)]
+struct How {
+    /// Run id used in shared-memory names (default: generated, unique on this machine).
+    #[arg(long)]
+    run_id: Option<String>,
+    /// No progress bar; only warnings and errors on the terminal.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Wall time between coupled checkpoints (s), instead of the scenario's
+    /// `simulation.checkpoint_period` (default 300); 0 turns them off.
+    #[arg(long, value_name = "SECONDS", value_parser = period)]
+    checkpoint_period: Option<std::time::Duration>,
+}
+
+fn period(s: &str) -> Result<std::time::Duration, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of seconds"))?;
+    std::time::Duration::try_from_secs_f64(v)
+        .map_err(|_| format!("'{s}' is not a non-negative number of seconds"))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.command {
-        Cmd::Run {
-            scenario,
-            out,
-            run_id,
-            quiet,
-        } => run(&scenario, out, run_id, quiet),
-        Cmd::Resume {
-            run_dir,
-            run_id,
-            quiet,
-        } => resume_run(&run_dir, run_id, quiet),
+        Cmd::Run { scenario, out, how } => run(&scenario, out, how),
+        Cmd::Resume { run_dir, how } => resume_run(&run_dir, how),
         Cmd::Check { scenario } => check(&scenario),
     };
     match r {
@@ -84,14 +90,9 @@ fn load(path: &Path) -> Result<Scenario, RunError> {
     Scenario::load(path).map_err(|e| RunError::new(Exit::BadScenario, e.to_string()))
 }
 
-fn run(
-    path: &Path,
-    out: Option<PathBuf>,
-    run_id: Option<String>,
-    quiet: bool,
-) -> Result<(), RunError> {
+fn run(path: &Path, out: Option<PathBuf>, how: How) -> Result<(), RunError> {
     let sc = load(path)?;
-    let run_id = new_run_id(run_id)?;
+    let run_id = new_run_id(how.run_id.clone())?;
     let out = out.unwrap_or_else(|| {
         let stem = sc
             .path
@@ -113,10 +114,10 @@ fn run(
             ),
         ));
     }
-    execute(&sc, out, run_id, quiet, None)
+    execute(&sc, out, run_id, &how, None)
 }
 
-fn resume_run(run_dir: &Path, run_id: Option<String>, quiet: bool) -> Result<(), RunError> {
+fn resume_run(run_dir: &Path, how: How) -> Result<(), RunError> {
     let bad = |m: String| RunError::new(Exit::BadScenario, m);
     let scenario = resume::scenario_of(run_dir).map_err(bad)?;
     let from = resume::latest(run_dir).map_err(bad)?;
@@ -124,8 +125,8 @@ fn resume_run(run_dir: &Path, run_id: Option<String>, quiet: bool) -> Result<(),
     execute(
         &sc,
         run_dir.to_path_buf(),
-        new_run_id(run_id)?,
-        quiet,
+        new_run_id(how.run_id.clone())?,
+        &how,
         Some(from),
     )
 }
@@ -142,9 +143,10 @@ fn execute(
     sc: &Scenario,
     out: PathBuf,
     run_id: RunId,
-    quiet: bool,
+    how: &How,
     resume: Option<resume::Resume>,
 ) -> Result<(), RunError> {
+    let quiet = how.quiet;
     std::fs::create_dir_all(out.join("logs")).map_err(|e| {
         RunError::new(
             Exit::Internal,
@@ -173,6 +175,7 @@ fn execute(
         run_id,
         quiet,
         resume,
+        checkpoint_period: how.checkpoint_period,
     };
     let summary = session::run(sc, &opts)?;
     let rate = summary.steps as f64 / summary.wall.as_secs_f64().max(1e-9);

@@ -33,6 +33,14 @@ struct File {
     cycles: Option<Spanned<crate::reports::cycles::CycleSpec>>,
 }
 
+/// Wall time between the checkpoints a scenario gets without asking (s): five minutes of work
+/// at most is lost to a crash, for a checkpoint that costs about a second (see scenarios/README.md).
+pub const DEFAULT_CHECKPOINT_PERIOD_S: u64 = 300;
+
+/// Complete checkpoints kept by default: the newest, and one more in case the newest is not what
+/// the user wants to resume from.
+pub const DEFAULT_CHECKPOINT_KEEP: usize = 2;
+
 /// `[simulation]`: how long, how fine, which scheme, and the run's limits.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -55,6 +63,10 @@ struct Simulation {
     output_interval: Option<Spanned<i64>>,
     /// Steps between coupled checkpoints (0 = none). Default 0.
     checkpoint_interval: Option<Spanned<i64>>,
+    /// Wall time between coupled checkpoints (s; 0 = none). Default 300.
+    checkpoint_period: Option<Spanned<f64>>,
+    /// How many complete checkpoints to keep (0 = all). Default 2.
+    checkpoint_keep: Option<Spanned<i64>>,
     /// Place the protocol-driving threads on one core and the solvers' workers on the others
     /// (`cosim_util::threads`). Default false.
     pin_threads: Option<bool>,
@@ -91,6 +103,10 @@ pub struct Scenario {
     pub setup_timeout: f64,
     pub output_interval: u64,
     pub checkpoint_interval: u64,
+    /// Wall time between checkpoints (`None`: no periodic checkpoints).
+    pub checkpoint_period: Option<std::time::Duration>,
+    /// Complete checkpoints kept (0: all).
+    pub checkpoint_keep: usize,
     /// Place the run's threads (`cosim_util::threads`): protocol threads on one core, workers on
     /// the others.
     pub pin_threads: bool,
@@ -241,6 +257,26 @@ impl Scenario {
             setup_timeout: positive(&sim.setup_timeout, "setup_timeout", 600.0)?,
             output_interval: count(&sim.output_interval, "output_interval")?,
             checkpoint_interval: count(&sim.checkpoint_interval, "checkpoint_interval")?,
+            checkpoint_period: match &sim.checkpoint_period {
+                None => Some(std::time::Duration::from_secs(DEFAULT_CHECKPOINT_PERIOD_S)),
+                Some(s) => match std::time::Duration::try_from_secs_f64(*s.get_ref()) {
+                    Ok(d) if d.is_zero() => None,
+                    Ok(d) => Some(d),
+                    Err(_) => {
+                        return Err(err(
+                            at(s.span()),
+                            format!(
+                                "simulation.checkpoint_period must be a number of seconds >= 0 (0 = none), got {}",
+                                s.get_ref()
+                            ),
+                        ));
+                    }
+                },
+            },
+            checkpoint_keep: match &sim.checkpoint_keep {
+                None => DEFAULT_CHECKPOINT_KEEP,
+                Some(_) => count(&sim.checkpoint_keep, "checkpoint_keep")? as usize,
+            },
             pin_threads: sim.pin_threads.unwrap_or(false),
             commands: [command(&file.dem, "dem")?, command(&file.fem, "fem")?],
             plots: file

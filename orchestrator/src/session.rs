@@ -27,6 +27,8 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Continue from this checkpoint instead of starting at step 0.
     pub resume: Option<Resume>,
+    /// Wall time between checkpoints instead of the scenario's `checkpoint_period` (zero: none).
+    pub checkpoint_period: Option<Duration>,
 }
 
 /// What a finished run reports.
@@ -203,12 +205,18 @@ fn drive(
     let (mut monitors, bar) = open_outputs(sc, opts, &ready, steps)?;
 
     let start = Instant::now();
-    let plan = CheckpointPlan {
+    let mut plan = CheckpointPlan {
         out: &opts.out,
         dt,
         scheme: sc.scheme,
         timeout: step_timeout,
         every: sc.checkpoint_interval,
+        period: opts
+            .checkpoint_period
+            .or(sc.checkpoint_period)
+            .filter(|p| !p.is_zero()),
+        keep: sc.checkpoint_keep,
+        last: Instant::now(),
     };
     let schedule = Schedule {
         scheme: sc.scheme,
@@ -217,7 +225,7 @@ fn drive(
         output_interval: sc.output_interval,
         timeout: step_timeout,
     };
-    let done = stepping::run_steps(&schedule, coord, procs, &mut monitors, &plan, &bar)?;
+    let done = stepping::run_steps(&schedule, coord, procs, &mut monitors, &mut plan, &bar)?;
     let interrupted = procs.interrupted;
     if interrupted && done > first {
         plan.write_at_interrupt(coord, procs, done);

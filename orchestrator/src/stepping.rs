@@ -171,7 +171,7 @@ pub(crate) fn run_steps(
     coord: &mut Coordinator,
     procs: &mut Procs,
     monitors: &mut MonitorLog,
-    plan: &CheckpointPlan,
+    plan: &mut CheckpointPlan,
     bar: &indicatif::ProgressBar,
 ) -> Result<u64, RunError> {
     let mut done_steps = s.range.start;
@@ -184,8 +184,10 @@ pub(crate) fn run_steps(
         monitors.row(n, s.dt, &statuses)?;
         done_steps = n + 1;
         bar.set_position(done_steps);
-        if plan.due(done_steps) && !s.is_last(n) {
-            plan.write(coord, procs, done_steps)?;
+        if let Some(reason) = plan.due(done_steps)
+            && !s.is_last(n)
+        {
+            plan.write_due(coord, procs, done_steps, reason)?;
         }
     }
     bar.finish_and_clear();

@@ -23,6 +23,21 @@ pub fn fem_forces_step(scheme: Scheme, step: u64, first_step: u64) -> Option<u64
     }
 }
 
+/// The step whose DEM forces the FEM takes in at Checkpoint{`step`} (after `step` completed
+/// steps), or `None`.
+///
+/// Parallel: the forces its next step applies, those of DEM step `step` - 1, are already published
+/// (the DEM's Done for that step came before the Checkpoint), so the FEM takes them in before it
+/// writes its state. The checkpoint then holds the load of the step it resumes with, which is
+/// what [`fem_forces_step`]'s `None` at a resumed run's first step keeps. Serial: the forces of
+/// step `step` do not exist yet, and the held load is not used again.
+pub fn fem_forces_at_checkpoint(scheme: Scheme, step: u64, first_step: u64) -> Option<u64> {
+    match scheme {
+        Scheme::Serial => None,
+        Scheme::Parallel => fem_forces_step(scheme, step, first_step),
+    }
+}
+
 /// The time level of the FEM kinematics the DEM uses in its step `step`: x_n, v_n, in both
 /// schemes (in the parallel scheme the FEM published them at the end of its step n - 1, before
 /// both were granted step n).
@@ -55,6 +70,15 @@ mod tests {
         assert_eq!(fem_forces_step(Scheme::Parallel, 5, 5), None);
         assert_eq!(fem_forces_step(Scheme::Parallel, 6, 5), Some(5));
         assert!(!grants_in_turn(Scheme::Parallel));
+    }
+
+    #[test]
+    fn a_parallel_checkpoint_takes_in_the_next_steps_forces() {
+        // After 7 steps the FEM's step 7 will apply the DEM's forces of step 6, already published.
+        assert_eq!(fem_forces_at_checkpoint(Scheme::Parallel, 7, 0), Some(6));
+        // A checkpoint right at a resumed run's first step: the restored load is already held.
+        assert_eq!(fem_forces_at_checkpoint(Scheme::Parallel, 5, 5), None);
+        assert_eq!(fem_forces_at_checkpoint(Scheme::Serial, 7, 0), None);
     }
 
     #[test]

@@ -253,6 +253,115 @@ fn ctrl_c_stops_cleanly() {
     r.assert_clean();
 }
 
+/// A participant that refuses the checkpoint after a Ctrl-C at once (Failed{Unsupported}, while
+/// the other answers Done): the run still ends as interrupted, exit 130, with no checkpoint left
+/// (not even a partial one) and both participants stopped in order. Before, the other's pending
+/// Done was read as the answer to Stop (exit 6).
+#[test]
+fn ctrl_c_with_a_participant_that_cannot_checkpoint_exits_130() {
+    for seat in ["dem", "fem"] {
+        let (dem, fem) = match seat {
+            "dem" => ("work_us = 500\nrefuse_checkpoint = true", ""),
+            _ => ("work_us = 500", "refuse_checkpoint = true"),
+        };
+        let running = start(
+            "sigint-refuse",
+            &scenario("steps = 100000\ndt = 1e-3", dem, fem),
+        );
+        running.wait_for_lines("dem/order.log", 20, Duration::from_secs(20));
+        // SAFETY: plain syscall on the orchestrator the test started.
+        unsafe { libc::kill(running.child.id() as i32, libc::SIGINT) };
+        let r = running.wait(Duration::from_secs(30));
+        r.assert_code(130);
+        assert!(
+            r.stderr.contains("cannot checkpoint"),
+            "{seat}: {}",
+            r.stderr
+        );
+        assert_eq!(r.read("dem/finished"), "ok");
+        assert_eq!(r.read("fem/finished"), "ok");
+        let left: Vec<_> = std::fs::read_dir(r.out.join("checkpoints"))
+            .map(|d| d.flatten().map(|e| e.file_name()).collect())
+            .unwrap_or_default();
+        assert!(left.is_empty(), "{seat}: checkpoints left: {left:?}");
+        r.assert_clean();
+    }
+}
+
+/// Periodic checkpoints (the default safety net) are given up with a warning when a participant
+/// cannot checkpoint, and the run finishes; checkpoints the scenario asks for by step count fail
+/// the run at the first one, naming the participant and the way out.
+#[test]
+fn a_participant_that_cannot_checkpoint_runs_without_periodic_checkpoints() {
+    // A period of a microsecond makes a checkpoint due after every step.
+    let r = run(
+        "period-refused",
+        &scenario(
+            "steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6",
+            "",
+            "refuse_checkpoint = true",
+        ),
+    );
+    r.assert_code(0);
+    assert!(
+        r.stderr.contains("the fem participant cannot checkpoint")
+            && r.stderr.contains("no further periodic checkpoints"),
+        "{}",
+        r.stderr
+    );
+    assert_eq!(r.summary_steps(), 30);
+    // One refusal, then no more Checkpoint commands.
+    assert_eq!(r.read("fem/refused.log"), "1\n");
+    r.assert_clean();
+
+    let r = run(
+        "interval-refused",
+        &scenario(
+            "steps = 30\ndt = 1e-3\ncheckpoint_interval = 10",
+            "refuse_checkpoint = true",
+            "",
+        ),
+    );
+    r.assert_code(3);
+    r.assert_message(&[
+        "dem participant failed while writing the checkpoint after 10 steps (unsupported)",
+        "remove simulation.checkpoint_interval",
+    ]);
+    r.assert_clean();
+}
+
+/// Periodic checkpoints keep only the newest `checkpoint_keep` (default 2) complete ones, by step
+/// number; `checkpoint_keep = 0` keeps every one.
+#[test]
+fn periodic_checkpoints_keep_the_newest() {
+    let folders = |r: &Run| {
+        let mut v: Vec<String> = std::fs::read_dir(r.out.join("checkpoints"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let r = run(
+        "keep-default",
+        &scenario("steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6", "", ""),
+    );
+    r.assert_code(0);
+    // After every step but the last: the newest two are after 28 and 29 steps.
+    assert_eq!(folders(&r), ["step-28", "step-29"]);
+    let r = run(
+        "keep-all",
+        &scenario(
+            "steps = 12\ndt = 1e-3\ncheckpoint_period = 1e-6\ncheckpoint_keep = 0",
+            "",
+            "",
+        ),
+    );
+    r.assert_code(0);
+    assert_eq!(folders(&r).len(), 11);
+    r.assert_clean();
+}
+
 /// Checkpoint commands every 5 steps reach both participants; each folder is complete.
 #[test]
 fn checkpoints_are_written_by_both() {
@@ -335,11 +444,19 @@ fn check_reports_orchestrator_and_participant_errors() {
 
 /// Ctrl-C writes a checkpoint; `orchestrator resume` continues from it in the same run folder,
 /// and the monitors of the resumed run equal those of an uninterrupted run bit for bit (the
-/// participants restore their running checksums from their checkpoint files).
+/// participants restore their running checksums from their checkpoint files), in both schemes.
+/// In the parallel one the FEM's checksum includes the forces it holds for its next step, which
+/// a checkpoint must therefore take in before it is written.
 #[test]
 fn interrupted_run_resumes_bit_identically() {
+    for scheme in ["serial", "parallel"] {
+        interrupted_run_resumes_bit_identically_in(scheme);
+    }
+}
+
+fn interrupted_run_resumes_bit_identically_in(scheme: &str) {
     let text = scenario(
-        "steps = 120\ndt = 1e-3\ncheckpoint_interval = 50",
+        &format!("steps = 120\ndt = 1e-3\ncheckpoint_interval = 50\nscheme = \"{scheme}\""),
         "work_us = 300",
         "nodes = 20\nwork_us = 300",
     );
@@ -362,7 +479,11 @@ fn interrupted_run_resumes_bit_identically() {
     );
 
     cut.resume();
-    assert_eq!(cut.read("monitors.csv"), whole.read("monitors.csv"));
+    assert_eq!(
+        cut.read("monitors.csv"),
+        whole.read("monitors.csv"),
+        "{scheme} scheme"
+    );
 }
 
 /// A checkpoint written by an incompatible orchestrator is refused with both versions named.

@@ -132,9 +132,7 @@ impl FemRunning for RunningFem {
 
     fn step(&mut self, s: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError> {
         if let Some(f) = forces {
-            self.model
-                .set_nodal_forces(f)
-                .map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))?;
+            self.hold_forces(f)?;
         }
         let model = &mut self.model;
         model.step(s.dt);
@@ -149,6 +147,12 @@ impl FemRunning for RunningFem {
             self.writer.write_fields(model).map_err(io)?;
         }
         Ok(())
+    }
+
+    fn hold_forces(&mut self, forces: &[[f64; 3]]) -> Result<(), SolverError> {
+        self.model
+            .set_nodal_forces(forces)
+            .map_err(|e| SolverError::new(FailCode::Protocol, e.to_string()))
     }
 }
 

@@ -1,5 +1,5 @@
 """The FEM participant's state machine (PROTOCOL.md §1, §4, §6): command line, Hello, Setup,
-Step, Checkpoint (refused), Stop, and failure reporting.
+Step, Checkpoint (refused, the run goes on), Stop, and failure reporting.
 
 Kinematics tagged k hold x_k = X + u_k (m) and the velocity (m/s) at that level; the velocity
 after a step is the central-difference half-step velocity v_{k-1/2} = (u_k - u_{k-1}) / dt, the
@@ -74,10 +74,11 @@ class FemParticipant:
             elif c.kind == wire.STEP:
                 self.do_step(c)
             elif c.kind == wire.CHECKPOINT:
-                self.step = c.step
-                raise FailureReport(FailCode.UNSUPPORTED,
-                                    f"checkpoints are not supported by the OOFEM participant "
-                                    f"(asked for a checkpoint of {c.step} steps in {c.path_text()})")
+                # Refused, and the run goes on: the orchestrator decides whether it can do without
+                # (PROTOCOL.md §4, Checkpoint).
+                p.send_status(wire.FAILED, step=c.step, code=FailCode.UNSUPPORTED,
+                              message=f"checkpoints are not supported by the OOFEM participant "
+                                      f"(asked for a checkpoint of {c.step} steps in {c.path_text()})")
             elif c.kind == wire.STOP:
                 self.finish()
                 p.send_status(wire.STOPPED, step=c.step)

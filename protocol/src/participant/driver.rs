@@ -153,6 +153,10 @@ pub trait FemRunning: Running {
     /// Advances from t_n to t_{n+1}. `forces` (N, on each interface node, global frame) replaces
     /// the held coupling load; `None` (first step of a parallel run) keeps the held one.
     fn step(&mut self, step: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError>;
+    /// Replaces the held coupling load by `forces` without stepping: in the parallel scheme the
+    /// load of the next step is taken in before a checkpoint, so that the checkpoint holds it
+    /// ([`crate::scheme::fem_forces_at_checkpoint`]); that step then gets `None`.
+    fn hold_forces(&mut self, forces: &[[f64; 3]]) -> Result<(), SolverError>;
 }
 
 /// A running DEM solver.
@@ -185,7 +189,14 @@ pub fn run_fem<S: FemSolver>(
     let mut p = Participant::connect(run, Role::Fem)?;
     let link = FemLink::new(&p)?;
     p.hello(announce)?;
-    run_seat(&mut p, &mut FemSeat { link, solver })
+    run_seat(
+        &mut p,
+        &mut FemSeat {
+            link,
+            solver,
+            held: None,
+        },
+    )
 }
 
 /// Runs a DEM participant until Stop.
@@ -216,11 +227,23 @@ trait Seat {
         info: &SetupInfo,
         s: &StepInfo,
     ) -> Result<(Instant, Instant), LoopError>;
+    /// What the role takes in before it writes a checkpoint after `step` completed steps.
+    fn before_checkpoint(
+        &mut self,
+        _running: &mut Self::Running,
+        _info: &SetupInfo,
+        _step: u64,
+    ) -> Result<(), LoopError> {
+        Ok(())
+    }
 }
 
 struct FemSeat<'a, S> {
     link: FemLink,
     solver: &'a mut S,
+    /// The step whose forces the solver already holds, taken in at a checkpoint
+    /// ([`scheme::fem_forces_at_checkpoint`]).
+    held: Option<u64>,
 }
 
 impl<S: FemSolver> Seat for FemSeat<'_, S> {
@@ -244,6 +267,7 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
         s: &StepInfo,
     ) -> Result<(Instant, Instant), LoopError> {
         let forces = match scheme::fem_forces_step(info.scheme, s.step, info.first_step) {
+            Some(n) if self.held == Some(n) => None,
             Some(n) => Some(self.link.receive_forces(n)?),
             None => None,
         };
@@ -257,6 +281,22 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
                 running.kinematics(Kinematics::as_pairs_mut(o))
             })?;
         Ok((t1, t2))
+    }
+
+    fn before_checkpoint(
+        &mut self,
+        running: &mut S::Running,
+        info: &SetupInfo,
+        step: u64,
+    ) -> Result<(), LoopError> {
+        if let Some(n) = scheme::fem_forces_at_checkpoint(info.scheme, step, info.first_step)
+            && self.held != Some(n)
+        {
+            let forces = self.link.receive_forces(n)?;
+            running.hold_forces(Vec3::as_arrays(forces.data()))?;
+            self.held = Some(n);
+        }
+        Ok(())
     }
 }
 
@@ -339,8 +379,17 @@ fn participant_loop<S: Seat>(
                 st.timing.add(t0, t1, t2);
             }
             Next::Checkpoint(step, dir) => {
-                running.checkpoint(step, &dir)?;
-                p.done(step, &[])?;
+                seat.before_checkpoint(&mut running, &info, step)?;
+                match running.checkpoint(step, &dir) {
+                    Ok(()) => p.done(step, &[])?,
+                    // A solver that cannot checkpoint says so and goes on: the orchestrator
+                    // decides whether the run can do without (PROTOCOL.md §4, Checkpoint).
+                    Err(e) if e.code == FailCode::Unsupported => {
+                        tracing::warn!(step, "checkpoint refused: {}", e.message);
+                        p.failed(step, e.code, &e.message)?;
+                    }
+                    Err(e) => return Err(e.into()),
+                }
             }
             Next::Stop => {
                 st.timing.log(p.role());

@@ -15,6 +15,7 @@
 //! wrong_tag_at = 5    # publish this step's data tagged with step + 1
 //! nan_at = 5          # publish a NaN at this step
 //! announce_version = 999  # announce another protocol version in Hello
+//! refuse_checkpoint = true  # answer every Checkpoint with Failed{Unsupported} and go on
 //! critical_dt = 1e-3  # reported critical step (default: unlimited)
 //! verify = true       # fill and check array contents (false: bare handshake, for benchmarks)
 //! constant_force = [0.0, 0.0, -10.0]  # DEM: push every FEM node with this force, log kinematics.csv
@@ -55,6 +56,9 @@ struct Table {
     wrong_tag_at: Option<u64>,
     nan_at: Option<u64>,
     announce_version: Option<u32>,
+    /// Answer every Checkpoint with Failed{Unsupported} (and go on), as a participant that cannot
+    /// checkpoint does.
+    refuse_checkpoint: Option<bool>,
     critical_dt: Option<f64>,
     /// Fill and check the arrays (default true); false measures the bare handshake.
     verify: Option<bool>,
@@ -127,6 +131,7 @@ fn real_main() -> anyhow::Result<()> {
         scheme: Scheme::Serial,
         first: 0,
         level: 0,
+        held: None,
     };
     let r = match role {
         Role::Dem if t.table.wrong_tag_at.is_some() => {
@@ -207,6 +212,8 @@ struct Test {
     first: u64,
     /// Time level of the FEM state: the first step at setup, n + 1 after step n.
     level: u64,
+    /// FEM: the step whose forces were taken in before a checkpoint (parallel scheme).
+    held: Option<u64>,
 }
 
 impl Test {
@@ -312,6 +319,19 @@ impl Running for Test {
     }
 
     fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
+        if self.table.refuse_checkpoint == Some(true) {
+            // One line per refusal, so that tests can count the Checkpoint commands.
+            let mut f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(self.out.join("refused.log"))
+                .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))?;
+            let _ = writeln!(f, "{step}");
+            return Err(SolverError::new(
+                FailCode::Unsupported,
+                format!("this test participant cannot checkpoint (asked for {step} steps)"),
+            ));
+        }
         self.checkpoint_file(dir, self.role.as_str(), step)
     }
 
@@ -346,7 +366,37 @@ impl FemSolver for Unset {
     }
 }
 
+impl Test {
+    /// Checks the forces of DEM step `n` (received for FEM step `step`) and adds them to the
+    /// checksum, in node order.
+    fn take_forces(&mut self, n: u64, step: u64, f: &[[f64; 3]]) -> Result<(), SolverError> {
+        if !self.verify() {
+            return Ok(());
+        }
+        for (i, v) in f.iter().enumerate() {
+            let want = test_force(n, i);
+            if *v != want {
+                return Err(Self::mismatch("forces", step, i, v, want));
+            }
+            // Not the plain sum: the test forces' components cancel (n + i - n - i), and a
+            // checksum blind to the forces could not tell whether a step's load was applied.
+            self.checksum += v[0] - v[2];
+        }
+        Ok(())
+    }
+}
+
 impl FemRunning for Test {
+    fn hold_forces(&mut self, forces: &[[f64; 3]]) -> Result<(), SolverError> {
+        // Taken in before the checkpoint after `level` steps: those of DEM step level - 1.
+        let n = self.level.checked_sub(1).ok_or_else(|| {
+            SolverError::new(FailCode::Protocol, "forces held before the first step")
+        })?;
+        self.take_forces(n, self.level, forces)?;
+        self.held = Some(n);
+        Ok(())
+    }
+
     fn kinematics(&self, out: &mut [[[f64; 3]; 2]]) {
         // After step n the FEM is at time level n + 1 (at setup: first).
         let k = self.level;
@@ -371,15 +421,8 @@ impl FemRunning for Test {
         };
         match (forces, expect_from) {
             (Some(_), Some(_)) if !self.verify() => {}
-            (Some(f), Some(n)) => {
-                for (i, v) in f.iter().enumerate() {
-                    let want = test_force(n, i);
-                    if *v != want {
-                        return Err(Self::mismatch("forces", s.step, i, v, want));
-                    }
-                    self.checksum += v[0] + v[1] + v[2];
-                }
-            }
+            (Some(f), Some(n)) => self.take_forces(n, s.step, f)?,
+            (None, Some(n)) if self.held == Some(n) => {}
             (None, None) => {}
             (got, want) => {
                 return Err(SolverError::new(

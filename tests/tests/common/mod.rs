@@ -265,6 +265,12 @@ impl Run {
 /// Like [`start`], but first writes `files` (name, content) next to the scenario, so that the
 /// scenario can name them by relative paths (e.g. a mesh).
 pub fn start_with_files(tag: &str, text: &str, files: &[(&str, String)]) -> Running {
+    start_with_args(tag, text, files, &[])
+}
+
+/// Like [`start_with_files`], with more arguments for `orchestrator run` (e.g.
+/// `--checkpoint-period`).
+pub fn start_with_args(tag: &str, text: &str, files: &[(&str, String)], args: &[&str]) -> Running {
     let dir = tempfile::tempdir().expect("tempdir");
     for (name, content) in files {
         std::fs::write(dir.path().join(name), content).expect("write scenario file");
@@ -277,7 +283,9 @@ pub fn start_with_files(tag: &str, text: &str, files: &[(&str, String)]) -> Runn
         // Deposited ballast beds are cached next to the binaries, shared by the tests of a build and
         // never in the user's own cache.
         .env("COSIM_CACHE_DIR", bin_dir().join("cosim-test-cache"))
-        .args(["run", "--quiet", "--run-id", &run_id, "--out"])
+        .args(["run", "--quiet", "--run-id", &run_id])
+        .args(args)
+        .arg("--out")
         .arg(&out)
         .arg(&sc)
         .stdin(Stdio::null())
