@@ -24,6 +24,9 @@ pub enum Exit {
 pub struct RunError {
     pub exit: Exit,
     pub message: String,
+    /// The participant the error is about, and its failure code if it reported one (`None`: it
+    /// died or hung).
+    pub about: Option<(protocol::Role, Option<protocol::FailCode>)>,
 }
 
 impl RunError {
@@ -31,7 +34,14 @@ impl RunError {
         RunError {
             exit,
             message: message.into(),
+            about: None,
         }
+    }
+
+    /// The same error, about participant `role` (with the code it reported).
+    pub fn about(mut self, role: protocol::Role, code: Option<protocol::FailCode>) -> RunError {
+        self.about = Some((role, code));
+        self
     }
 }
 

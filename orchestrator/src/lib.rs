@@ -9,6 +9,7 @@
 //! reports derived when it is over ([`reports`]: cycles, plots, summary).
 
 mod checkpoints;
+mod diagnosis;
 pub mod exit;
 mod handshake;
 pub mod launch;

@@ -82,7 +82,11 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
         logs: Role::ALL.map(|r| launch::log_path(out, r)),
     };
     let driven = start_participants(sc, opts, &cmdlines, &mut procs)
-        .and_then(|()| drive(sc, opts, &mut coord, &mut procs));
+        .and_then(|()| drive(sc, opts, &mut coord, &mut procs))
+        .map_err(|e| match procs.interrupted || procs.p.is_empty() {
+            true => e,
+            false => crate::diagnosis::diagnose(&mut coord, &mut procs, e),
+        });
     // A run cut short by Ctrl-C still has its totals for summary.txt.
     let totals = driven.as_ref().ok().copied();
     let mut result = driven.and_then(|t| match t.interrupted {

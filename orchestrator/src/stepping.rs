@@ -26,7 +26,7 @@ pub(crate) fn cmd(kind: CommandKind) -> Command {
 
 /// The last `n` lines of a participant's log, as a suffix for an error message (what a crashed
 /// participant printed is usually the explanation).
-fn log_tail(log: &Path, n: usize) -> String {
+pub(crate) fn log_tail(log: &Path, n: usize) -> String {
     let text = std::fs::read_to_string(log).unwrap_or_default();
     let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
     if lines.is_empty() {
@@ -48,14 +48,16 @@ fn wait_error(e: WaitError, procs: &Procs, phase: &str) -> RunError {
                 "{role} participant hung {phase}: no answer within {:.1} s",
                 waited.as_secs_f64()
             ),
-        ),
+        )
+        .about(role, None),
         WaitError::Died { role, reason } => RunError::new(
             Exit::ParticipantDied,
             format!(
                 "{role} participant {reason} {phase}{}",
                 log_tail(&procs.logs[role.index()], 6)
             ),
-        ),
+        )
+        .about(role, None),
         WaitError::Transport(e) => {
             RunError::new(Exit::Internal, format!("shared memory error {phase}: {e}"))
         }
@@ -74,6 +76,15 @@ pub(crate) fn wait_for(
     r.map_err(|e| wait_error(e, procs, phase))
 }
 
+/// The orchestrator's exit code for a participant's Failed with `code` (PROTOCOL.md §4).
+pub(crate) fn exit_for(code: FailCode) -> Exit {
+    match code {
+        FailCode::WrongStep | FailCode::VersionMismatch | FailCode::Protocol => Exit::Protocol,
+        FailCode::Config => Exit::BadScenario,
+        _ => Exit::ParticipantFailed,
+    }
+}
+
 /// Checks that a status is of the expected kind (and step); a Failed becomes the run's error.
 pub(crate) fn expect(
     r: &Received,
@@ -84,11 +95,7 @@ pub(crate) fn expect(
     let s = &r.status;
     if s.kind == StatusKind::Failed as u32 {
         let code = FailCode::from_u32(s.code);
-        let exit = match code {
-            FailCode::WrongStep | FailCode::VersionMismatch | FailCode::Protocol => Exit::Protocol,
-            FailCode::Config => Exit::BadScenario,
-            _ => Exit::ParticipantFailed,
-        };
+        let exit = exit_for(code);
         return Err(RunError::new(
             exit,
             format!(
@@ -97,7 +104,8 @@ pub(crate) fn expect(
                 code.as_str(),
                 s.message()
             ),
-        ));
+        )
+        .about(r.role, Some(code)));
     }
     if s.kind != kind as u32 || step.is_some_and(|n| s.step != n) {
         return Err(RunError::new(

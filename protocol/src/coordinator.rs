@@ -146,14 +146,8 @@ impl Coordinator {
                     .receive()
                     .map_err(|e| e.context(format!("receiving status of {role}")))?
                 {
-                    if status.role != role as u32 {
-                        return Err(Error::Protocol(format!(
-                            "status on the {role} topic claims role code {}",
-                            status.role
-                        ))
-                        .into());
-                    }
-                    let failed = status.kind == StatusKind::Failed as u32;
+                    let failed =
+                        crate::receipt::check_status(role, &status)? == Some(StatusKind::Failed);
                     got.push(Received { role, status });
                     if failed {
                         return Ok(got);
@@ -189,6 +183,20 @@ impl Coordinator {
                 }
             }
         }
+    }
+
+    /// Every status `role` has sent that no wait has taken yet (without waiting), oldest first:
+    /// after a fault, what the other participant said meanwhile (its own failure, say).
+    pub fn pending(&mut self, role: Role) -> Result<Vec<Status>, Error> {
+        let mut v = Vec::new();
+        while let Some(s) = self.ports[role.index()]
+            .status
+            .receive()
+            .map_err(|e| e.context(format!("receiving status of {role}")))?
+        {
+            v.push(s);
+        }
+        Ok(v)
     }
 
     fn check(

@@ -96,8 +96,10 @@ pub enum Error {
         expected: u64,
         got: u64,
     },
+    /// The header's element count disagrees with the payload's length.
     #[error(
-        "{topic} sample from {from} for step {step}: header says {header} elements, payload has {payload}"
+        "{topic} sample from {from} for step {step}: the header's count is {header}, but the payload holds {payload} elements{}",
+        expected_note(.expected)
     )]
     CountMismatch {
         topic: &'static str,
@@ -105,6 +107,8 @@ pub enum Error {
         step: u64,
         header: u64,
         payload: usize,
+        /// The count the receiver expects, if it knows one.
+        expected: Option<usize>,
     },
     /// A sample whose element count is consistent but not one per interface node.
     #[error(
@@ -141,6 +145,12 @@ pub enum Error {
     OrchestratorGone(String),
     #[error("protocol violation: {0}")]
     Protocol(String),
+}
+
+fn expected_note(expected: &Option<usize>) -> String {
+    expected.map_or(String::new(), |e| {
+        format!("; {e} expected (one per interface node)")
+    })
 }
 
 impl Error {

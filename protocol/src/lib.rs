@@ -4,6 +4,7 @@
 //! - [`wire`]: the `#[repr(C)]` payloads and headers (byte layouts in `PROTOCOL.md`).
 //! - [`names`]: run ids, run tags and the per-run service names.
 //! - [`FailCode`], [`Error`]: the failure codes of a Failed status and the protocol's errors.
+//! - [`receipt`]: the checks on every received sample, command and status.
 //! - [`scheme`]: which step's data each side uses, and the order of the grants.
 //! - [`timestep`]: choose dt, refuse above a critical step, steps from a duration.
 //! - [`participant`]: a solver's side: connection, data links, the one participant loop for
@@ -17,6 +18,7 @@
 pub mod coordinator;
 pub mod names;
 pub mod participant;
+pub mod receipt;
 pub mod scheme;
 pub mod wire;
 
@@ -65,6 +67,14 @@ impl Role {
     /// Index 0 for DEM, 1 for FEM (for per-role arrays).
     pub fn index(self) -> usize {
         self as usize - 1
+    }
+
+    /// The peer: the FEM for the DEM and the other way round.
+    pub fn other(self) -> Role {
+        match self {
+            Role::Dem => Role::Fem,
+            Role::Fem => Role::Dem,
+        }
     }
 }
 

@@ -362,6 +362,28 @@ fn periodic_checkpoints_keep_the_newest() {
     r.assert_clean();
 }
 
+/// A FEM that reports Failed{Internal} unasked right after Ready and exits: the DEM then fails
+/// for want of its kinematics, which the orchestrator hears of first. The report must name the
+/// FEM's own failure first (its exit code: 3, participant failed), the DEM's as what followed,
+/// and every participant's state. Before, only the DEM's "missing data" was shown.
+#[test]
+fn the_first_cause_of_a_failure_is_named_first() {
+    let r = run(
+        "blame",
+        &scenario("steps = 10\ndt = 1e-3", "", "fail_after_ready = true"),
+    );
+    r.assert_code(3);
+    r.assert_message(&[
+        "fem participant failed at step 0 (internal error): injected internal failure right after Ready",
+        "then: dem participant failed at step 0 (missing data)",
+        "fem exited with code 1",
+    ]);
+    let first = r.stderr.find("fem participant failed").unwrap();
+    let then = r.stderr.find("then: dem participant").unwrap();
+    assert!(first < then, "{}", r.stderr);
+    r.assert_clean();
+}
+
 /// Checkpoint commands every 5 steps reach both participants; each folder is complete.
 #[test]
 fn checkpoints_are_written_by_both() {

@@ -192,8 +192,9 @@ class Ports:
                 raise ProtocolFailure(FailCode.WRONG_STEP,
                                       f"{topic} sample from {sender} is tagged step {h.step}, expected step {step}")
             if h.count != n_sent:
-                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: header says "
-                                                           f"{h.count} elements, payload has {n_sent}")
+                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: the header's "
+                                                           f"count is {h.count}, but the payload holds {n_sent} "
+                                                           f"elements; {expected} expected (one per interface node)")
             if n_sent != expected:
                 raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: "
                                                            f"{n_sent} elements, expected {expected} "

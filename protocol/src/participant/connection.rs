@@ -9,8 +9,7 @@ use crate::transport::{
     Notifier, PeerId,
 };
 use crate::{
-    Command, CommandKind, Error, FailCode, MAX_MONITORS, PROTOCOL_VERSION, Role, RunId, Status,
-    StatusKind,
+    Command, Error, FailCode, MAX_MONITORS, PROTOCOL_VERSION, Role, RunId, Status, StatusKind,
 };
 
 /// How often a waiting participant checks that the orchestrator is still alive.
@@ -184,16 +183,7 @@ impl Participant {
                 .receive()
                 .map_err(|e| e.context("receiving command"))?
             {
-                if CommandKind::from_u32(c.kind).is_none() {
-                    return Err(Error::Protocol(format!("unknown command kind {}", c.kind)));
-                }
-                if c.run_tag != self.run.tag() {
-                    return Err(Error::Protocol(format!(
-                        "command for another run (tag {:#x}, expected {:#x})",
-                        c.run_tag,
-                        self.run.tag()
-                    )));
-                }
+                crate::receipt::check_command(self.run.tag(), &c)?;
                 return Ok(c);
             }
             self.control_listener

@@ -3,61 +3,20 @@
 //! [`FemLink`] or [`DemLink`], that owns its ports and checks every received header.
 
 use crate::participant::connection::Participant;
+pub use crate::receipt::Pod;
+use crate::receipt::{check_interface, check_sample};
 use crate::transport::{ArrayReader, ArraySample, ArrayWriter, DataService, Mode, Payload};
 use crate::{DataHeader, Error, Kinematics, Role, Triangle, Vec3};
 
-/// Element types of the array topics (wire types the transport carries), with the check that
-/// their floating-point components are finite.
-pub trait Pod: Payload {
-    /// The first non-finite floating-point component of a slice, as (element index, value).
-    fn first_non_finite(s: &[Self]) -> Option<(usize, f64)>;
-}
-
-/// Index and value of the first non-finite f64 of `values`, the components of elements of
-/// `per_element` f64s each, as (element index, value). A branch-free integer pass first (a value
-/// is NaN or infinite iff its 11 exponent bits are all set; integer sums vectorise, a
-/// floating-point fold would not), the search only if that finds one.
-fn first_non_finite_f64(values: &[f64], per_element: usize) -> Option<(usize, f64)> {
-    const EXP: u64 = 0x7ff0_0000_0000_0000;
-    let bad = values
-        .iter()
-        .fold(0u64, |n, v| n + ((v.to_bits() & EXP) == EXP) as u64);
-    if bad == 0 {
-        return None;
-    }
-    values
-        .iter()
-        .position(|v| !v.is_finite())
-        .map(|i| (i / per_element, values[i]))
-}
-
-impl Pod for Vec3 {
-    fn first_non_finite(s: &[Self]) -> Option<(usize, f64)> {
-        first_non_finite_f64(Vec3::as_arrays(s).as_flattened(), 3)
-    }
-}
-
-impl Pod for Kinematics {
-    fn first_non_finite(s: &[Self]) -> Option<(usize, f64)> {
-        first_non_finite_f64(Kinematics::as_pairs(s).as_flattened().as_flattened(), 6)
-    }
-}
-
-impl Pod for Triangle {
-    fn first_non_finite(_: &[Self]) -> Option<(usize, f64)> {
-        None
-    }
-}
-
 /// Publisher of one array topic, sized for a fixed element count.
-pub struct ArrayPublisher<T: Pod> {
+pub struct ArrayPublisher<T: Pod + Payload> {
     topic: &'static str,
     run_tag: u64,
     capacity: usize,
     writer: ArrayWriter<T>,
 }
 
-impl<T: Pod> ArrayPublisher<T> {
+impl<T: Pod + Payload> ArrayPublisher<T> {
     fn new(
         topic: &'static str,
         run_tag: u64,
@@ -111,11 +70,11 @@ impl<T: Pod> ArrayPublisher<T> {
 }
 
 /// A received array; the payload stays in shared memory until this is dropped.
-pub struct Received<T: Pod> {
+pub struct Received<T: Pod + Payload> {
     sample: ArraySample<T>,
 }
 
-impl<T: Pod> Received<T> {
+impl<T: Pod + Payload> Received<T> {
     /// The elements.
     pub fn data(&self) -> &[T] {
         self.sample.payload()
@@ -127,14 +86,14 @@ impl<T: Pod> Received<T> {
 }
 
 /// Subscriber of one array topic; every received sample's header is checked.
-pub struct ArraySubscriber<T: Pod> {
+pub struct ArraySubscriber<T: Pod + Payload> {
     topic: &'static str,
     from: Role,
     run_tag: u64,
     reader: ArrayReader<T>,
 }
 
-impl<T: Pod> ArraySubscriber<T> {
+impl<T: Pod + Payload> ArraySubscriber<T> {
     fn new(
         topic: &'static str,
         from: Role,
@@ -152,9 +111,10 @@ impl<T: Pod> ArraySubscriber<T> {
         })
     }
 
-    /// Takes the next sample, which must be tagged `step`: anything else (no sample, another
-    /// step, another run, a wrong count, a non-finite value) is an error naming the sender.
-    pub fn take(&self, step: u64) -> Result<Received<T>, Error> {
+    /// Takes the next sample, which must be tagged `step` and hold `expected` elements (when
+    /// given): anything else (no sample, another step, another run, a wrong count, a non-finite
+    /// value) is an error naming the sender ([`check_sample`]).
+    pub fn take(&self, step: u64, expected: Option<usize>) -> Result<Received<T>, Error> {
         let sample = self
             .reader
             .receive()
@@ -164,41 +124,15 @@ impl<T: Pod> ArraySubscriber<T> {
                 from: self.from,
                 step,
             })?;
-        let h = *sample.header();
-        if h.run_tag != self.run_tag {
-            return Err(Error::WrongRun {
-                topic: self.topic,
-                from: self.from,
-                expected: self.run_tag,
-                got: h.run_tag,
-            });
-        }
-        if h.step != step {
-            return Err(Error::WrongStep {
-                topic: self.topic,
-                from: self.from,
-                expected: step,
-                got: h.step,
-            });
-        }
-        if h.count as usize != sample.payload().len() {
-            return Err(Error::CountMismatch {
-                topic: self.topic,
-                from: self.from,
-                step,
-                header: h.count,
-                payload: sample.payload().len(),
-            });
-        }
-        if let Some((index, value)) = T::first_non_finite(sample.payload()) {
-            return Err(Error::NonFinite {
-                topic: self.topic,
-                from: self.from,
-                step,
-                index,
-                value,
-            });
-        }
+        check_sample(
+            self.topic,
+            self.from,
+            self.run_tag,
+            step,
+            expected,
+            sample.header(),
+            sample.payload(),
+        )?;
         Ok(Received { sample })
     }
 }
@@ -327,17 +261,7 @@ impl FemLink {
 
     /// Takes the forces computed by DEM step `step`.
     pub fn receive_forces(&self, step: u64) -> Result<Received<Vec3>, Error> {
-        let r = self.forces.take(step)?;
-        if r.data().len() != self.n_nodes {
-            return Err(Error::WrongCount {
-                topic: "forces",
-                from: Role::Dem,
-                step,
-                expected: self.n_nodes,
-                got: r.data().len(),
-            });
-        }
-        Ok(r)
+        self.forces.take(step, Some(self.n_nodes))
     }
 }
 
@@ -376,24 +300,15 @@ impl DemLink {
     /// Takes the interface the FEM published during its setup (the orchestrator sets the FEM up
     /// first, so it is there) and sizes the forces publisher for it.
     pub fn receive_interface(&mut self) -> Result<Interface, Error> {
-        let nodes: Vec<[f64; 3]> = Vec3::as_arrays(self.nodes.take(0)?.data()).to_vec();
+        let nodes: Vec<[f64; 3]> = Vec3::as_arrays(self.nodes.take(0, None)?.data()).to_vec();
         let triangles: Vec<[u32; 3]> = self
             .triangles
-            .take(0)?
+            .take(0, None)?
             .data()
             .iter()
             .map(|t| t.nodes)
             .collect();
-        if let Some(bad) = triangles
-            .iter()
-            .flatten()
-            .find(|&&i| i as usize >= nodes.len())
-        {
-            return Err(Error::Protocol(format!(
-                "interface triangle refers to node {bad}, but the FEM sent {} nodes",
-                nodes.len()
-            )));
-        }
+        check_interface(&nodes, &triangles)?;
         self.forces = Some(ArrayPublisher::new(
             "forces",
             self.run_tag,
@@ -406,17 +321,7 @@ impl DemLink {
 
     /// Takes the kinematics x_k tagged `step` = k.
     pub fn receive_kinematics(&self, step: u64) -> Result<Received<Kinematics>, Error> {
-        let r = self.kinematics.take(step)?;
-        if r.data().len() != self.n_nodes {
-            return Err(Error::WrongCount {
-                topic: "kinematics",
-                from: Role::Fem,
-                step,
-                expected: self.n_nodes,
-                got: r.data().len(),
-            });
-        }
-        Ok(r)
+        self.kinematics.take(step, Some(self.n_nodes))
     }
 
     /// Publishes the forces of DEM step `step` (one per interface node, N, on the FEM nodes).
@@ -430,29 +335,5 @@ impl DemLink {
             Error::Protocol("forces published before the interface was received".into())
         })?;
         p.publish(step, time, self.n_nodes, fill)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn non_finite_values_are_found_with_their_index() {
-        let mut k = vec![Kinematics::default(); 100];
-        assert_eq!(Kinematics::first_non_finite(&k), None);
-        k[37].velocity[2] = f64::INFINITY;
-        k[80].position[0] = f64::NAN;
-        assert_eq!(Kinematics::first_non_finite(&k), Some((37, f64::INFINITY)));
-        let mut v = vec![
-            Vec3 {
-                v: [1e300, -1e300, 0.0]
-            };
-            10
-        ];
-        // Large finite values must not overflow the probe into a false alarm.
-        assert_eq!(Vec3::first_non_finite(&v), None);
-        v[9].v[1] = f64::NEG_INFINITY;
-        assert_eq!(Vec3::first_non_finite(&v), Some((9, f64::NEG_INFINITY)));
     }
 }

@@ -16,6 +16,8 @@
 //! nan_at = 5          # publish a NaN at this step
 //! announce_version = 999  # announce another protocol version in Hello
 //! refuse_checkpoint = true  # answer every Checkpoint with Failed{Unsupported} and go on
+//! fail_after_ready = true   # FEM: send Ready, then at once Failed{Internal}, and exit 1 (as an
+//!                           # outside developer's participant did), without publishing kinematics
 //! critical_dt = 1e-3  # reported critical step (default: unlimited)
 //! verify = true       # fill and check array contents (false: bare handshake, for benchmarks)
 //! constant_force = [0.0, 0.0, -10.0]  # DEM: push every FEM node with this force, log kinematics.csv
@@ -59,6 +61,8 @@ struct Table {
     /// Answer every Checkpoint with Failed{Unsupported} (and go on), as a participant that cannot
     /// checkpoint does.
     refuse_checkpoint: Option<bool>,
+    /// FEM: Ready, then at once Failed{Internal} and exit 1, without any kinematics.
+    fail_after_ready: Option<bool>,
     critical_dt: Option<f64>,
     /// Fill and check the arrays (default true); false measures the bare handshake.
     verify: Option<bool>,
@@ -137,10 +141,46 @@ fn real_main() -> anyhow::Result<()> {
         Role::Dem if t.table.wrong_tag_at.is_some() => {
             return dem_with_wrong_tag(&run, &announce, &mut t);
         }
+        Role::Fem if t.table.fail_after_ready == Some(true) => {
+            return fem_failing_after_ready(&run, &announce, &t);
+        }
         Role::Dem => driver::run_dem(&run, &announce, &mut Unset(Some(t))),
         Role::Fem => driver::run_fem(&run, &announce, &mut Unset(Some(t))),
     };
     r.map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// The test interface's triangles over `n` nodes: a strip (i, i + 1, i + 2).
+fn test_triangles(n: usize) -> Vec<[u32; 3]> {
+    (0..n.saturating_sub(2))
+        .map(|i| [i as u32, i as u32 + 1, i as u32 + 2])
+        .collect()
+}
+
+/// A FEM that drives the low-level API itself: at Setup it publishes the interface and answers
+/// Ready, then reports Failed{Internal} unasked and exits 1 without publishing the kinematics the
+/// DEM's first step needs. The orchestrator first hears of the DEM's missing data; its report
+/// must still name this failure first.
+fn fem_failing_after_ready(run: &RunId, announce: &Announce, t: &Test) -> anyhow::Result<()> {
+    use protocol::CommandKind;
+    use protocol::participant::Participant;
+    let mut p = Participant::connect(run, Role::Fem)?;
+    let mut link = protocol::participant::links::FemLink::new(&p)?;
+    p.hello(announce)?;
+    let c = p.next_command()?;
+    if CommandKind::from_u32(c.kind) != Some(CommandKind::Setup) {
+        bail!("expected Setup, got command kind {}", c.kind);
+    }
+    let n = t.table.nodes.unwrap_or(10);
+    let nodes: Vec<[f64; 3]> = (0..n).map(reference_node).collect();
+    link.publish_interface(&nodes, &test_triangles(n))?;
+    p.ready(f64::INFINITY, &["checksum".to_string()])?;
+    p.failed(
+        c.step,
+        FailCode::Internal,
+        "injected internal failure right after Ready",
+    )?;
+    std::process::exit(1);
 }
 
 /// A DEM that drives the low-level API itself (as a foreign participant would) so that it can
@@ -353,9 +393,7 @@ impl FemSolver for Unset {
         t.level = info.first_step;
         t.restore(info, "fem")?;
         let nodes: Vec<[f64; 3]> = (0..t.nodes).map(reference_node).collect();
-        let triangles = (0..t.nodes.saturating_sub(2))
-            .map(|i| [i as u32, i as u32 + 1, i as u32 + 2])
-            .collect();
+        let triangles = test_triangles(t.nodes);
         let setup = FemSetup {
             nodes,
             triangles,
@@ -465,12 +503,7 @@ impl DemSolver for Unset {
                 return Err(Test::mismatch("interface", 0, i, n, reference_node(i)));
             }
         }
-        let ok_tris = interface
-            .triangles
-            .iter()
-            .enumerate()
-            .all(|(i, t)| *t == [i as u32, i as u32 + 1, i as u32 + 2]);
-        if pattern && (!ok_tris || interface.triangles.len() != t.nodes.saturating_sub(2)) {
+        if pattern && interface.triangles != test_triangles(t.nodes) {
             return Err(SolverError::new(
                 FailCode::Setup,
                 "interface triangles differ from the test pattern",
