@@ -82,11 +82,17 @@ pub fn load(scene: &mut Scene, path: &Path) -> Result<()> {
         path: path.into(),
         source,
     })?;
+    load_bytes(scene, path, &text)
+}
+
+/// Adds the stones of a stones file's content `text` to the scene; `path` names the file in
+/// the messages.
+pub fn load_bytes(scene: &mut Scene, path: &Path, text: &[u8]) -> Result<()> {
     let fmt = |message: String| DemError::Format {
         path: path.into(),
         message,
     };
-    let f: StonesFile = serde_json::from_slice(&text).map_err(|e| fmt(e.to_string()))?;
+    let f: StonesFile = serde_json::from_slice(text).map_err(|e| fmt(e.to_string()))?;
     if f.format != FORMAT || f.version != VERSION {
         return Err(fmt(format!(
             "expected format '{FORMAT}' version {VERSION}, found '{}' version {}",

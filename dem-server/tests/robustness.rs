@@ -135,3 +135,28 @@ fn volume_matches_monte_carlo() {
         checked += 1;
     }
 }
+
+/// Fuzzing found two elongated, nearly flat hulls (up to 80 : 1) whose faces have nearly collinear
+/// corners: round-off classified a face's corners in and out alternately, and the cut polygon
+/// overran its buffer (a panic). The input is kept in `fuzz/seeds/contact/`; it must now give a
+/// finite contact (or none).
+#[test]
+fn elongated_hulls_found_by_fuzzing_do_not_panic() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../fuzz/seeds/contact/regression-elongated-hulls.json"
+    );
+    let text = std::fs::read(path).unwrap();
+    let input: dem::single_contact::ContactIn = serde_json::from_slice(&text).unwrap();
+    let out = dem::single_contact::evaluate(&input).unwrap();
+    assert!(out.volume.is_finite() && out.volume >= 0.0, "{out:?}");
+    assert!(
+        out.centroid
+            .iter()
+            .chain(&out.normal)
+            .chain(&out.normal_force)
+            .chain(&out.shear_force)
+            .all(|x| x.is_finite()),
+        "{out:?}"
+    );
+}

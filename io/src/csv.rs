@@ -1,17 +1,20 @@
 //! Append-only CSV time series ([`CsvSeries`]) and their reading back ([`CsvTable`]).
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use crate::Error;
 
-/// A CSV file with a header line and one row of numbers per call; every row is flushed, so a run
-/// that dies leaves a valid prefix of complete rows.
+/// A CSV file with a header line and one row of numbers per call. Every row goes to the file in
+/// one write, so a run that dies leaves a valid prefix of complete rows; a row that cannot be
+/// written whole (a full disk) is cut off again, so the file still ends with a complete row.
 pub struct CsvSeries {
     path: PathBuf,
     columns: usize,
-    out: BufWriter<File>,
+    out: File,
+    /// Bytes of complete lines in the file.
+    len: u64,
 }
 
 impl CsvSeries {
@@ -21,7 +24,8 @@ impl CsvSeries {
         let mut s = CsvSeries {
             path: path.to_path_buf(),
             columns: header.len(),
-            out: BufWriter::new(file),
+            out: file,
+            len: 0,
         };
         s.write_line(&header.join(","))?;
         Ok(s)
@@ -44,7 +48,8 @@ impl CsvSeries {
         Ok(CsvSeries {
             path: path.to_path_buf(),
             columns: header.len(),
-            out: BufWriter::new(file),
+            out: file,
+            len: text.len() as u64,
         })
     }
 
@@ -103,10 +108,22 @@ impl CsvSeries {
     }
 
     fn write_line(&mut self, line: &str) -> Result<(), Error> {
-        let path = self.path.clone();
-        writeln!(self.out, "{line}")
-            .and_then(|_| self.out.flush())
-            .map_err(|e| Error::io(&path, e))
+        let mut bytes = Vec::with_capacity(line.len() + 1);
+        bytes.extend_from_slice(line.as_bytes());
+        bytes.push(b'\n');
+        match self.out.write_all(&bytes) {
+            Ok(()) => {
+                self.len += bytes.len() as u64;
+                Ok(())
+            }
+            Err(e) => {
+                // Whatever part of the line reached the file goes again (truncating frees space,
+                // so this works on a full disk too).
+                let _ = self.out.set_len(self.len);
+                let _ = self.out.seek(SeekFrom::Start(self.len));
+                Err(Error::io(&self.path, e))
+            }
+        }
     }
 }
 

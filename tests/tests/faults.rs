@@ -112,3 +112,150 @@ fn unwritable_output_folder_stops_the_run() {
     r.assert_message(&["fem participant failed", "i/o error", "fem/"]);
     r.assert_clean();
 }
+
+/// The parallel (Jacobi) scheme, killed and resumed, must give the monitors of an uninterrupted
+/// run bit for bit, like the serial one. At a checkpoint after n steps the DEM's forces of step
+/// n − 1 are published but not yet applied by the FEM; the FEM takes them in before it writes its
+/// state, so the resumed FEM applies the same load at step n (before, it kept the older load and
+/// the runs differed from the first resumed step on, by 1.7e-5 N and growing).
+#[test]
+fn parallel_run_killed_resumes_bit_identically() {
+    let (text, stone) = short_drop();
+    let text = text.replace("[simulation]\n", "[simulation]\nscheme = \"parallel\"\n");
+    assert!(text.contains("scheme = \"parallel\""));
+    let files = [("drop-on-block-stone.json", stone)];
+    let reference = {
+        let r = start_with_files("par-ref", &text, &files).wait(Duration::from_secs(120));
+        r.assert_code(0);
+        r.read("monitors.csv")
+    };
+    for (role, after) in [("dem", 420), ("fem", 870)] {
+        let running = start_with_files(&format!("par-{role}"), &text, &files);
+        running.wait_for_lines("monitors.csv", after, Duration::from_secs(60));
+        let pid = running.participant_pid(role);
+        // SAFETY: plain syscall on a participant the test's orchestrator started.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        let r = running.wait(Duration::from_secs(60));
+        r.assert_code(4);
+        assert_outputs_readable(&r);
+        r.assert_clean();
+        r.resume();
+        assert!(
+            r.read("monitors.csv") == reference,
+            "parallel, {role} killed after {after} rows: the resumed run differs"
+        );
+    }
+}
+
+/// A tmpfs mounted for one test, unmounted (lazily, so that nothing can keep it) when dropped,
+/// also when the test fails.
+struct Tmpfs(tempfile::TempDir);
+
+impl Tmpfs {
+    fn mount(size: &str) -> Tmpfs {
+        let dir = tempfile::tempdir().unwrap();
+        let o = std::process::Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(dir.path())
+            .output()
+            .expect("run mount");
+        assert!(
+            o.status.success(),
+            "this test needs root to mount a {size} tmpfs as a full disk: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        Tmpfs(dir)
+    }
+
+    fn resize(&self, size: &str) {
+        let o = std::process::Command::new("mount")
+            .args(["-o", &format!("remount,size={size}")])
+            .arg(self.0.path())
+            .output()
+            .expect("run mount");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount")
+            .arg("-l")
+            .arg(self.0.path())
+            .status();
+    }
+}
+
+/// The run folder on a 512 kB file system, which the short drop's outputs (about 1 MB: monitors,
+/// field files, two checkpoints) fill halfway. The run must stop naming the file
+/// that could not be written and the cause, keep its complete checkpoints intact (a checkpoint
+/// that cannot be finished is removed, and no older one is removed before a newer one is
+/// complete), leave every CSV readable up to its last complete row and nothing running, and
+/// resume into the same folder once space is freed, to the uninterrupted run's monitors.
+#[test]
+fn a_full_disk_stops_the_run_and_it_resumes_once_space_is_freed() {
+    let (text, stone) = short_drop();
+    let text = text.replace("checkpoint_interval = 100", "checkpoint_interval = 150");
+    let files = [("drop-on-block-stone.json", stone)];
+    let reference = {
+        let r = start_with_files("disk-ref", &text, &files).wait(Duration::from_secs(120));
+        r.assert_code(0);
+        r.read("monitors.csv")
+    };
+    let disk = Tmpfs::mount("512k");
+    let out = disk.0.path().join("out");
+    let r = start_in("disk-full", &text, &files, &[], Some(&out)).wait(Duration::from_secs(120));
+    assert!(
+        r.code == Some(3) || r.code == Some(1),
+        "exit {:?}: {}",
+        r.code,
+        r.stderr
+    );
+    r.assert_message(&["No space left on device"]);
+    // The file is named: a path inside the run folder.
+    assert!(
+        r.stderr.contains(&*out.to_string_lossy()),
+        "no file named: {}",
+        r.stderr
+    );
+    let kept = r.checkpoints();
+    assert!(!kept.is_empty(), "no complete checkpoint survived");
+    for n in &kept {
+        for part in ["dem", "fem"] {
+            let dir = r.out.join(format!("checkpoints/step-{n}"));
+            let has = std::fs::read_dir(&dir)
+                .unwrap()
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().starts_with(part));
+            assert!(has, "checkpoint {n} lacks the {part} part");
+        }
+    }
+    for f in ["monitors.csv", "dem/monitors.csv"] {
+        if r.out.join(f).exists() {
+            r.csv(f);
+        }
+    }
+    // No half-written file (temporary files of atomic writes, partial checkpoints or plots).
+    let mut stack = vec![r.out.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            assert!(
+                !name.contains(".partial") && !name.contains(".tmp"),
+                "left behind: {}",
+                e.path().display()
+            );
+            if e.path().is_dir() {
+                stack.push(e.path());
+            }
+        }
+    }
+    r.assert_clean();
+    disk.resize("64m");
+    r.resume();
+    assert!(
+        r.read("monitors.csv") == reference,
+        "the run resumed after the full disk differs from the uninterrupted one"
+    );
+    r.assert_clean();
+}

@@ -351,8 +351,8 @@ impl ClipPoly {
                 continue;
             }
             let f_label = self.faces[fi].label;
-            // The cut polygon is built in a buffer (a convex polygon cut by a plane keeps at most one
-            // corner more than it had) and appended to `corners` in one go if it survives.
+            // The cut polygon is built in a buffer and appended to `corners` in one go if it
+            // survives.
             let Self {
                 verts,
                 corners,
@@ -362,8 +362,12 @@ impl ClipPoly {
                 ..
             } = self;
             let face = &corners[lo..lo + len];
-            if loop_buf.len() <= len {
-                loop_buf.resize(len + 1, Corner { v: 0, nbr: 0 });
+            // A convex polygon cut by a plane keeps at most one corner more than it had, but a
+            // face with nearly collinear corners (a hull of a very flat or elongated stone) can
+            // be classified in and out alternately by round-off; each corner emits at most two,
+            // so the buffer holds that too (found by fuzzing, `fuzz/seeds/contact/`).
+            if loop_buf.len() < 2 * len {
+                loop_buf.resize(2 * len, Corner { v: 0, nbr: 0 });
             }
             let out = &mut loop_buf[..];
             let mut o = 0usize;

@@ -109,7 +109,16 @@ pub fn write_plots(csv: &Path, specs: &[PlotSpec], dir: &Path) -> Result<Vec<Pat
                 })
                 .collect();
         let path = dir.join(&s.file);
-        draw(&path, s, &x, &ys).map_err(|e| format!("cannot draw {}: {e}", path.display()))?;
+        // Drawn into a temporary file (its name still ends in .png, which picks the encoder)
+        // and renamed into place: a plot that cannot be written whole (a full disk) leaves no
+        // broken file, and an earlier complete one stays.
+        let tmp = dir.join(format!(".{}.partial.png", s.file.trim_end_matches(".png")));
+        let drawn =
+            draw(&tmp, s, &x, &ys).and_then(|()| std::fs::rename(&tmp, &path).map_err(Into::into));
+        if let Err(e) = drawn {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(format!("cannot draw {}: {e}", path.display()));
+        }
         written.push(path);
     }
     Ok(written)

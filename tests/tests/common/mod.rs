@@ -244,6 +244,24 @@ impl Run {
         );
     }
 
+    /// The complete checkpoints (`step-N`) of the run folder, by N, after checking that each
+    /// has its metadata and that no partial one is left.
+    pub fn checkpoints(&self) -> Vec<u64> {
+        let dir = self.out.join("checkpoints");
+        let mut steps = Vec::new();
+        for e in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let n = name
+                .strip_prefix("step-")
+                .and_then(|n| n.parse::<u64>().ok())
+                .unwrap_or_else(|| panic!("{}: unexpected entry {name}", dir.display()));
+            assert!(e.path().join("run.toml").exists(), "{name} has no run.toml");
+            steps.push(n);
+        }
+        steps.sort_unstable();
+        steps
+    }
+
     pub fn read(&self, file: &str) -> String {
         std::fs::read_to_string(self.out.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"))
     }
@@ -271,13 +289,25 @@ pub fn start_with_files(tag: &str, text: &str, files: &[(&str, String)]) -> Runn
 /// Like [`start_with_files`], with more arguments for `orchestrator run` (e.g.
 /// `--checkpoint-period`).
 pub fn start_with_args(tag: &str, text: &str, files: &[(&str, String)], args: &[&str]) -> Running {
+    start_in(tag, text, files, args, None)
+}
+
+/// Like [`start_with_args`], with the run folder at `out` (e.g. on a small file system) instead
+/// of in the test's temporary folder.
+pub fn start_in(
+    tag: &str,
+    text: &str,
+    files: &[(&str, String)],
+    args: &[&str],
+    out: Option<&Path>,
+) -> Running {
     let dir = tempfile::tempdir().expect("tempdir");
     for (name, content) in files {
         std::fs::write(dir.path().join(name), content).expect("write scenario file");
     }
     let sc = dir.path().join("scenario.toml");
     std::fs::write(&sc, text).expect("write scenario");
-    let out = dir.path().join("out");
+    let out = out.map_or_else(|| dir.path().join("out"), Path::to_path_buf);
     let run_id = unique_id(tag);
     let child = Command::new(bin("orchestrator"))
         // Deposited ballast beds are cached next to the binaries, shared by the tests of a build and
