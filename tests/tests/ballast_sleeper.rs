@@ -156,3 +156,86 @@ fn quick_ballast_sleeper_resumes_bit_identically_after_kill_9() {
     );
     r.assert_clean();
 }
+
+/// Issue 18: with no checkpoint key in the scenario, a run still writes coupled checkpoints
+/// (every `checkpoint_period` of wall time, 300 s by default; here 1 s, from the command line,
+/// so that a test-sized run has some), and `orchestrator resume` continues it after a kill -9 of
+/// any of its three processes to the CSVs of an uninterrupted run, byte for byte. The reference
+/// run, at the default period, writes none: checkpoints do not change the results. After the
+/// orchestrator itself is killed, its participants exit on their own and the resumed run's
+/// start removes what the dead run left in shared memory.
+#[test]
+fn quick_ballast_sleeper_resumes_after_kill_9_of_any_process_with_default_checkpoints() {
+    let text = shipped_scenario("ballast-sleeper-quick.toml")
+        .replace("duration = 0.23 ", "steps = 4000\n#")
+        .replace("output_interval = 5000 ", "output_interval = 1000 ");
+    assert!(
+        !text.contains("checkpoint_"),
+        "the quick scenario sets a checkpoint key"
+    );
+    let files = ["monitors.csv", "dem/monitors.csv", "fem/fem_history.csv"];
+    let reference: Vec<String> = {
+        let r = start_with_files("bsq-dref", &text, &[]).wait(Duration::from_secs(900));
+        r.assert_code(0);
+        assert!(r.checkpoints().is_empty(), "a checkpoint within 300 s");
+        files.iter().map(|f| r.read(f)).collect()
+    };
+    for victim in ["orchestrator", "dem", "fem"] {
+        let running = start_with_args(
+            &format!("bsq-d{victim}"),
+            &text,
+            &[],
+            &["--checkpoint-period", "1"],
+        );
+        // Killed once there is a checkpoint and well after it.
+        let t = std::time::Instant::now();
+        loop {
+            let ck = running.out.join("checkpoints");
+            let any = std::fs::read_dir(&ck)
+                .map(|d| {
+                    d.flatten()
+                        .any(|e| e.file_name().to_string_lossy().starts_with("step-"))
+                })
+                .unwrap_or(false);
+            let rows = std::fs::read_to_string(running.out.join("monitors.csv"))
+                .map(|s| s.lines().count())
+                .unwrap_or(0);
+            if any && rows > 2500 {
+                break;
+            }
+            assert!(
+                rows < 3900 && t.elapsed() < Duration::from_secs(600),
+                "{victim}: no checkpoint before step 2500 ({rows} rows)"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let pids = ["dem", "fem"].map(|r| running.participant_pid(r));
+        let pid = match victim {
+            "orchestrator" => running.child.id() as i32,
+            role => running.participant_pid(role),
+        };
+        // SAFETY: plain syscall on a process the test started.
+        unsafe { libc::kill(pid, libc::SIGKILL) };
+        let r = running.wait(Duration::from_secs(60));
+        match victim {
+            "orchestrator" => {
+                assert_eq!(r.code, None);
+                for p in pids {
+                    assert!(
+                        wait_gone(p, Duration::from_secs(2)).is_some(),
+                        "pid {p} runs on"
+                    );
+                }
+            }
+            _ => r.assert_code(4),
+        }
+        r.resume();
+        for (f, want) in files.iter().zip(&reference) {
+            assert!(
+                r.read(f) == *want,
+                "{victim} killed: {f} of the resumed run differs from the uninterrupted one"
+            );
+        }
+        r.assert_clean();
+    }
+}

@@ -493,6 +493,82 @@ fn checkpoint_is_refused_as_unsupported() {
     r.assert_clean();
 }
 
+/// A participant that cannot checkpoint (the OOFEM participant refuses with Failed{Unsupported}
+/// and goes on) runs a scenario with the default periodic checkpoints to the end: the first
+/// refusal gives them up with a warning (here a period of a microsecond makes one due after the
+/// first step), and a Ctrl-C then ends the run as interrupted (exit 130) with both participants
+/// stopped in order.
+#[test]
+fn a_participant_that_cannot_checkpoint_runs_with_default_checkpoints_and_ctrl_c() {
+    ensure_venv();
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
+    let fem = format!(
+        "mesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}",
+        material()
+    );
+    let files = [("block.msh", msh22(&mesh))];
+    let text = scenario("steps = 40\ndt = 1e-4", [1.0, 0.0, 0.0], &fem);
+    let r = start_with_args(
+        "oofem-period",
+        &text,
+        &files,
+        &["--checkpoint-period", "1e-6"],
+    )
+    .wait(Duration::from_secs(120));
+    r.assert_code(0);
+    assert!(
+        r.stderr.contains("the fem participant cannot checkpoint"),
+        "{}",
+        r.stderr
+    );
+    r.assert_clean();
+
+    let text = scenario("steps = 1000000\ndt = 1e-4", [1.0, 0.0, 0.0], &fem);
+    let running = start_with_files("oofem-sigint", &text, &files);
+    running.wait_for_lines("monitors.csv", 20, Duration::from_secs(120));
+    // SAFETY: plain syscall on the orchestrator the test started.
+    unsafe { libc::kill(running.child.id() as i32, libc::SIGINT) };
+    let r = running.wait(Duration::from_secs(60));
+    r.assert_code(130);
+    assert!(r.stderr.contains("cannot checkpoint"), "{}", r.stderr);
+    r.assert_clean();
+}
+
+/// The orchestrator killed (-9): a Python participant it did not start itself (the OOFEM
+/// participant, detached by its launcher into its own session with init as its parent, so
+/// neither a parent-death signal nor its parent-pid check can tell) exits on its own through
+/// its check of the orchestrator's iceoryx2 node, within 2 s.
+#[test]
+fn a_detached_python_participant_exits_when_the_orchestrator_is_killed() {
+    ensure_venv();
+    let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
+    let text = format!(
+        "[simulation]\nsteps = 1000000\ndt = 1e-4\n\n[dem]\ncommand = [\"{}\"]\nconstant_force = [1.0, 0.0, 0.0]\n\n[fem]\ncommand = {}\nmesh = {{ kind = \"gmsh\", path = \"block.msh\" }}\n{}\n",
+        dem_command(),
+        detached(&plugin("oofem-participant")),
+        material()
+    );
+    let running = start_with_files("oofem-orch-kill", &text, &[("block.msh", msh22(&mesh))]);
+    running.wait_for_lines("monitors.csv", 20, Duration::from_secs(120));
+    let fem = running.connected_pid("fem");
+    let orchestrator = running.child.id() as i32;
+    assert_ne!(
+        parent_of(fem),
+        orchestrator,
+        "the OOFEM participant is not detached"
+    );
+    // SAFETY: plain syscall on the orchestrator the test started.
+    unsafe { libc::kill(orchestrator, libc::SIGKILL) };
+    let r = running.wait(Duration::from_secs(10));
+    assert_eq!(r.code, None, "the orchestrator was not killed");
+    let took = wait_gone(fem, Duration::from_secs(2));
+    assert!(
+        took.is_some(),
+        "the OOFEM participant (pid {fem}) still runs 2 s after the orchestrator was killed"
+    );
+    eprintln!("OOFEM participant gone {took:?} after the orchestrator's kill");
+}
+
 /// Forces tagged with the wrong step (the test DEM tags those of step 3 as step 4) are refused
 /// by the OOFEM participant's header check with the same code and message as the Rust side's
 /// (WrongStep; the orchestrator exits 6, protocol violation), and the run stops cleanly.

@@ -114,6 +114,22 @@ impl Running {
             .unwrap()
     }
 
+    /// The process id a participant announced in its Hello, from the orchestrator's log
+    /// ("participant connected role=..."): the participant itself, also when a launcher
+    /// started it.
+    pub fn connected_pid(&self, role: &str) -> i32 {
+        let log = std::fs::read_to_string(self.out.join("logs/orchestrator.log")).unwrap();
+        let line = log
+            .lines()
+            .find(|l| l.contains("participant connected") && l.contains(&format!("role={role}")))
+            .expect("connect line in orchestrator.log");
+        line.split("pid=")
+            .nth(1)
+            .and_then(|p| p.split_whitespace().next())
+            .and_then(|p| p.parse().ok())
+            .unwrap_or_else(|| panic!("no pid in: {line}"))
+    }
+
     /// Waits until `file` (relative to the run folder) has at least `lines` lines.
     pub fn wait_for_lines(&self, file: &str, lines: usize, limit: Duration) {
         let p = self.out.join(file);
@@ -207,9 +223,12 @@ impl Run {
     pub fn assert_clean(&self) {
         for role in ["dem", "fem"] {
             if let Some(pid) = self.pid(role) {
-                // SAFETY: signal 0 only checks existence.
-                let alive = unsafe { libc::kill(pid, 0) } == 0;
-                assert!(!alive, "{role} participant (pid {pid}) is still running");
+                // A zombie is gone: a detached participant's parent is init, which reaps it
+                // whenever it does (and not at all in some containers).
+                assert!(
+                    !alive(pid),
+                    "{role} participant (pid {pid}) is still running"
+                );
             }
         }
         let run = protocol::RunId::new(&self.run_id).unwrap();
@@ -376,4 +395,48 @@ pub fn assert_monitors_finite(csv: &CsvTable) {
 /// Column `name` of a CSV, as numbers; panics naming the file and its columns if there is none.
 pub fn csv_column(csv: &CsvTable, name: &str) -> Vec<f64> {
     csv.column(name).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A `command` (TOML array) that starts `program` detached from the orchestrator: in its own
+/// session, with init as its parent, as a participant started by other means than the
+/// orchestrator would be (by hand, by a batch system). The launcher itself stays, as the
+/// process the orchestrator watches, until it is stopped or the orchestrator dies.
+pub fn detached(program: &str) -> String {
+    format!("[\"sh\", \"-c\", \"setsid -f \\\"$@\\\"; exec sleep 3600\", \"sh\", \"{program}\"]")
+}
+
+/// Whether process `pid` exists (a zombie counts as gone).
+pub fn alive(pid: i32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state follows the command name in parentheses: Z is a zombie.
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+/// The parent process id of `pid`, from /proc.
+pub fn parent_of(pid: i32) -> i32 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).expect("read /proc stat");
+    stat.rsplit(')')
+        .next()
+        .and_then(|rest| rest.split_whitespace().nth(1))
+        .and_then(|p| p.parse().ok())
+        .expect("ppid in /proc stat")
+}
+
+/// Waits up to `limit` for process `pid` to be gone; returns how long it took, or `None`.
+pub fn wait_gone(pid: i32, limit: Duration) -> Option<Duration> {
+    let t = Instant::now();
+    while t.elapsed() < limit {
+        if !alive(pid) {
+            return Some(t.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    None
 }
