@@ -20,6 +20,7 @@ pub mod contact;
 pub mod deposition;
 pub mod dynamics;
 pub mod error;
+pub mod fem_reach;
 pub mod fem_surface;
 pub mod geom;
 pub mod interaction;

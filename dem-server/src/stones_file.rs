@@ -5,6 +5,7 @@ use std::path::Path;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::contact::geometry::{Placed, Scratch, poly_poly};
 use crate::dynamics::Motion;
 use crate::error::{DemError, Result};
 use crate::geom::{Placement, Polyhedron};
@@ -13,6 +14,13 @@ use crate::scene::Scene;
 /// Format name and version written in every stones file.
 pub const FORMAT: &str = "dem-stones";
 pub const VERSION: u32 = 1;
+
+/// Largest overlap of two stones at the start that a stones file may hold, relative to the
+/// smaller stone's volume. Stones at rest overlap by far less: the median contact of the
+/// 5000-stone bench bed by 3.6e-6 of the smaller stone, the deepest (bottom stones under a full
+/// column) a few times 1e-5. A thousandth is 30 times that and, at kn = 1e10 N/m³, pushes a
+/// 40 mm stone away with some 400 times its weight: interpenetrating stones, not a bed.
+pub const MAX_START_OVERLAP: f64 = 1e-3;
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -93,6 +101,7 @@ pub fn load_bytes(scene: &mut Scene, path: &Path, text: &[u8]) -> Result<()> {
         message,
     };
     let f: StonesFile = serde_json::from_slice(text).map_err(|e| fmt(e.to_string()))?;
+    let first = scene.bodies.len();
     if f.format != FORMAT || f.version != VERSION {
         return Err(fmt(format!(
             "expected format '{FORMAT}' version {VERSION}, found '{}' version {}",
@@ -148,6 +157,48 @@ pub fn load_bytes(scene: &mut Scene, path: &Path, text: &[u8]) -> Result<()> {
                 )));
             }
         };
+    }
+    check_overlaps(scene, first).map_err(fmt)
+}
+
+/// Refuses stones from index `first` on that overlap each other or an earlier stone by more
+/// than [`MAX_START_OVERLAP`] of the smaller one; the message names both (`stones[k]` of the
+/// file, or an earlier stone of the scene).
+fn check_overlaps(scene: &Scene, first: usize) -> std::result::Result<(), String> {
+    let mut scratch = Scratch::default();
+    let placed = |i: usize| {
+        let b = &scene.bodies[i];
+        Placed {
+            shape: &scene.shapes[b.shape as usize],
+            pos: b.pos,
+            rot: b.rot(),
+        }
+    };
+    let name = |i: usize| match i.checked_sub(first) {
+        Some(k) => format!("stones[{k}]"),
+        None => format!("stone {i} already in the scene"),
+    };
+    for i in first..scene.bodies.len() {
+        let a = placed(i);
+        for j in 0..i {
+            let b = placed(j);
+            if (a.pos - b.pos).norm() >= a.shape.radius + b.shape.radius {
+                continue;
+            }
+            let Some(g) = poly_poly(&a, &b, &mut scratch) else {
+                continue;
+            };
+            let smaller = a.shape.volume.min(b.shape.volume);
+            if g.volume > MAX_START_OVERLAP * smaller {
+                return Err(format!(
+                    "{} and {} overlap by {:.3e} m³ at the start, {:.2e} of the smaller stone (at most {MAX_START_OVERLAP:e} is accepted; stones at rest overlap by about 1e-5): the stones must not interpenetrate",
+                    name(i),
+                    name(j),
+                    g.volume,
+                    g.volume / smaller
+                ));
+            }
+        }
     }
     Ok(())
 }

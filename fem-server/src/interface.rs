@@ -56,6 +56,16 @@ impl Interface {
                 (0..3).all(|k| c[k] >= lo[k] && c[k] <= hi[k])
             });
         }
+        if faces.is_empty() {
+            return Err(FemError::Config(format!(
+                "fem.interface selects no boundary triangle (surfaces = {:?}{}; the mesh has {} boundary triangles): the stones would have nothing to touch",
+                cfg.surfaces,
+                cfg.within.map_or(String::new(), |[lo, hi]| format!(
+                    ", within = [{lo:?}, {hi:?}]"
+                )),
+                mesh.boundary_faces().len()
+            )));
+        }
         Ok(Self::from_faces(mesh, &faces))
     }
 

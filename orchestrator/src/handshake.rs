@@ -75,18 +75,68 @@ pub(crate) fn setup(
     };
     for role in [Role::Fem, Role::Dem] {
         let phase = "during setup";
+        // What the participant logs from here on (a resumed run appends to the log).
+        let log_start = std::fs::metadata(&procs.logs[role.index()]).map_or(0, |m| m.len());
         coord.send(role, setup).map_err(|e| {
             RunError::new(Exit::Internal, format!("cannot send Setup to {role}: {e}"))
         })?;
         // Setup can take minutes (a DEM depositing its ballast bed): say where its progress shows.
         tracing::info!(%role, log = %procs.logs[role.index()].display(), "participant setting up (progress in its log)");
-        let r = wait_for(coord, procs, &[role], timeout, phase)?;
+        let r = wait_for(coord, procs, &[role], timeout, phase);
+        relay_warnings(role, &procs.logs[role.index()], log_start);
+        let r = r?;
         expect(&r[0], StatusKind::Ready, None, phase)?;
         ready.critical[role.index()] = r[0].status.critical_dt;
         ready.monitor_names[role.index()] = monitors::role_columns(role, &r[0].status.message());
         tracing::info!(%role, critical_dt = r[0].status.critical_dt, "participant ready");
     }
     Ok(ready)
+}
+
+/// Repeats on the terminal (and in the orchestrator's log) the warnings a participant wrote to
+/// its log during setup, which the user would otherwise not see: e.g. that no stone can reach
+/// the FEM interface. Lines of the `tracing` format (` WARN `) and Python's (`WARNING`) count;
+/// colour codes are dropped.
+fn relay_warnings(role: Role, log: &std::path::Path, from: u64) {
+    let Ok(bytes) = std::fs::read(log) else {
+        return;
+    };
+    let text = String::from_utf8_lossy(bytes.get(from as usize..).unwrap_or_default());
+    for line in text.lines() {
+        let plain = strip_ansi(line);
+        let Some(at) = plain.find(" WARN ").or_else(|| plain.find("WARNING")) else {
+            continue;
+        };
+        let message = plain[at..]
+            .trim_start_matches(" WARN ")
+            .trim_start_matches("WARNING")
+            .trim_start_matches(':')
+            .trim();
+        // Without the `tracing` target (`crate::module: `).
+        let message = match message.split_once(": ") {
+            Some((target, rest)) if target.contains("::") && !target.contains(' ') => rest,
+            _ => message,
+        };
+        tracing::warn!("{role} participant: {message}");
+    }
+}
+
+/// `s` without ANSI escape sequences (ESC [ … letter).
+fn strip_ansi(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    let mut chars = s.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            for d in chars.by_ref() {
+                if d.is_ascii_alphabetic() {
+                    break;
+                }
+            }
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// Sends Stop to both and waits for both Stopped. From here on a Ctrl-C neither cuts the orderly
@@ -109,4 +159,15 @@ pub(crate) fn stop(
         expect(s, StatusKind::Stopped, None, phase)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_codes_are_stripped() {
+        let line = "\u{1b}[2m2026-12-21T14:43:51Z\u{1b}[0m \u{1b}[33m WARN\u{1b}[0m dem: far away";
+        assert_eq!(strip_ansi(line), "2026-12-21T14:43:51Z  WARN dem: far away");
+    }
 }

@@ -205,6 +205,7 @@ fn drive(
 
     let dt = timestep::choose_dt(sc, opts.resume.as_ref().map(|r| r.dt), ready.critical)?;
     let steps = timestep::step_count(sc.length, dt);
+    let wasteful = timestep::check_length(sc, dt, steps, ready.critical)?;
     tracing::info!(dt, steps, scheme = ?sc.scheme, "running");
     let (mut monitors, bar) = open_outputs(sc, opts, &ready, steps)?;
 
@@ -228,6 +229,7 @@ fn drive(
         range: first..steps,
         output_interval: sc.output_interval,
         timeout: step_timeout,
+        warn_projection: wasteful,
     };
     let done = stepping::run_steps(&schedule, coord, procs, &mut monitors, &mut plan, &bar)?;
     let interrupted = procs.interrupted;

@@ -132,6 +132,40 @@ pub(crate) struct Schedule {
     pub output_interval: u64,
     /// Longest wait for a step's statuses.
     pub timeout: Duration,
+    /// Warn with the projected wall time whatever it is (a needlessly small dt), not only when
+    /// it exceeds [`LONG_RUN`].
+    pub warn_projection: bool,
+}
+
+/// Wall time over which the first steps are timed for the projection of the run's wall time.
+const PROJECTION_WINDOW: Duration = Duration::from_secs(2);
+
+/// A run projected to take longer than this is told so (how long, and how to stop and resume).
+const LONG_RUN: Duration = Duration::from_secs(3600);
+
+/// The projected wall time of the steps after `done`, once [`PROJECTION_WINDOW`] of stepping
+/// from `start` (at step `first`) is timed: logged as a warning when long (or always, with
+/// `warn_projection`). Returns whether the projection was made.
+fn project(s: &Schedule, first: u64, done: u64, start: std::time::Instant) -> bool {
+    let elapsed = start.elapsed();
+    if elapsed < PROJECTION_WINDOW || done <= first {
+        return false;
+    }
+    let rate = (done - first) as f64 / elapsed.as_secs_f64();
+    let left = (s.range.end - done) as f64 / rate;
+    if s.warn_projection || left > LONG_RUN.as_secs_f64() {
+        let (v, unit) = match left {
+            l if l >= 86400.0 => (l / 86400.0, "days"),
+            l if l >= 3600.0 => (l / 3600.0, "h"),
+            l => (l / 60.0, "min"),
+        };
+        tracing::warn!(
+            "projected wall time of the remaining {} steps: {v:.1} {unit} at {rate:.0} steps/s (dt = {:e} s); Ctrl-C stops the run with a checkpoint, `orchestrator resume RUN_DIR` continues it",
+            s.range.end - done,
+            s.dt
+        );
+    }
+    true
 }
 
 impl Schedule {
@@ -183,6 +217,8 @@ pub(crate) fn run_steps(
     bar: &indicatif::ProgressBar,
 ) -> Result<u64, RunError> {
     let mut done_steps = s.range.start;
+    let start = std::time::Instant::now();
+    let mut projected = false;
     for n in s.range.clone() {
         if signals::interrupted() {
             procs.interrupted = true;
@@ -192,6 +228,9 @@ pub(crate) fn run_steps(
         monitors.row(n, s.dt, &statuses)?;
         done_steps = n + 1;
         bar.set_position(done_steps);
+        if !projected {
+            projected = project(s, s.range.start, done_steps, start);
+        }
         if let Some(reason) = plan.due(done_steps)
             && !s.is_last(n)
         {

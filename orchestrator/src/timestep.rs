@@ -59,6 +59,55 @@ pub(crate) fn step_count(length: Length, dt: f64) -> u64 {
     }
 }
 
+/// More coupled steps than a run on this class of machine can finish: at 8000 steps/s, the
+/// fastest coupled rate we measure (drop-on-block, one stone), 1e11 steps take four months.
+pub(crate) const MAX_STEPS: u64 = 100_000_000_000;
+
+/// A dt this many times below the largest stable step is warned about (with the step count now,
+/// and the projected wall time once the first steps are timed).
+pub(crate) const WASTEFUL_DT: f64 = 100.0;
+
+/// Refuses a run of more than [`MAX_STEPS`] steps (naming the key that makes it so long), and
+/// warns when dt is [`WASTEFUL_DT`] times below the smaller critical step. Returns whether dt is
+/// that small.
+pub(crate) fn check_length(
+    sc: &Scenario,
+    dt: f64,
+    steps: u64,
+    critical: [f64; 2],
+) -> Result<bool, RunError> {
+    let path = sc.path.display();
+    if steps > MAX_STEPS {
+        let key = match sc.length {
+            Length::Steps(n) => format!("simulation.steps = {n}"),
+            Length::Duration(d) => {
+                format!("simulation.duration = {d:e} s at dt = {dt:e} s is {steps:e} steps")
+            }
+        };
+        return Err(RunError::new(
+            Exit::BadScenario,
+            format!(
+                "{path}: {key}: more than {MAX_STEPS:e}, which would take over {:.0} days even at 8000 steps/s, the fastest coupled rate measured; choose a shorter run",
+                MAX_STEPS as f64 / 8000.0 / 86400.0
+            ),
+        ));
+    }
+    let (limit, who) = if critical[0] <= critical[1] {
+        (critical[0], Role::Dem)
+    } else {
+        (critical[1], Role::Fem)
+    };
+    let wasteful = limit.is_finite() && dt * WASTEFUL_DT < limit;
+    if wasteful {
+        tracing::warn!(
+            "{path}: simulation.dt = {dt:e} s is 1/{:.0} of the largest stable step ({limit:e} s, {who} participant): {steps} steps, where the automatic dt would take {}; the projected wall time follows after the first seconds",
+            limit / dt,
+            step_count(sc.length, sc.dt_safety * limit)
+        );
+    }
+    Ok(wasteful)
+}
+
 #[cfg(test)]
 mod tests {
     use std::path::Path;
@@ -104,6 +153,22 @@ mod tests {
         assert!(e.message.starts_with("fem participant reported"), "{e}");
         let e = choose_dt(&sc, None, [f64::NAN, 1.0]).unwrap_err();
         assert!(e.message.starts_with("dem participant reported"), "{e}");
+    }
+
+    #[test]
+    fn endless_runs_are_refused_and_tiny_steps_are_flagged() {
+        let sc = scenario("duration = 1e6");
+        let e =
+            check_length(&sc, 5e-6, step_count(sc.length, 5e-6), [5e-6 / 0.9, 1.0]).unwrap_err();
+        assert_eq!(e.exit, Exit::BadScenario);
+        assert!(
+            e.message
+                .starts_with("/x/s.toml: simulation.duration = 1e6 s at dt = 5e-6 s is 2e11 steps"),
+            "{e}"
+        );
+        let sc = scenario("duration = 0.1\ndt = 1e-9");
+        assert!(check_length(&sc, 1e-9, 100_000_000, [5e-6, 1e-3]).unwrap());
+        assert!(!check_length(&sc, 1e-7, 1_000_000, [5e-6, 1e-3]).unwrap());
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! Bad input through `orchestrator check` (which runs each participant's `--check`): every error
 //! names the file and the place (key, line, element or stone) and exits with code 2, before any
-//! shared memory or run folder is made.
+//! shared memory or run folder is made. Then bad input only a run meets (a step count, a dt, a bed
+//! that cannot reach the mesh): refused with code 2 or warned about, naming the file and key,
+//! with the run folder left valid.
 
 mod common;
 
@@ -237,4 +239,154 @@ fn absurd_ballast_sleeper_values_name_the_key() {
         assert_eq!(code, Some(2), "{key}: {stderr}");
         assert!(stderr.contains(key), "stderr lacks {key:?}:\n{stderr}");
     }
+}
+
+/// The stone file with a second copy of the stone 1 mm above the first: 98 % of it overlaps.
+fn overlapping_stones() -> String {
+    let one = shipped_scenario("drop-on-block-stone.json");
+    let stone_start = one.find("    {").unwrap();
+    let stone_end = one.rfind("    }").unwrap() + "    }".len();
+    let stone = &one[stone_start..stone_end];
+    let moved = stone.replace("[0.1, 0.1, 0.23]", "[0.1, 0.1, 0.231]");
+    assert_ne!(stone, moved);
+    format!("{},\n{moved}{}", &one[..stone_end], &one[stone_end..])
+}
+
+/// An interface that selects no triangle (a `within` box beside the block) is refused naming the
+/// scenario file and `fem.interface`.
+#[test]
+fn an_interface_selecting_no_triangle_names_the_key() {
+    let text = scenario_with(&[(
+        "interface = { surfaces = [\"zmax\"] }",
+        "interface = { surfaces = [\"zmax\"], within = [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]] }",
+    )]);
+    refused(
+        &text,
+        &shipped_files(),
+        &["scenario.toml: fem.interface selects no boundary triangle"],
+    );
+}
+
+/// Stones that interpenetrate at the start are refused, naming the stones file and both stones.
+#[test]
+fn overlapping_stones_name_the_stones() {
+    let files = files(
+        shipped_scenario("drop-on-block-block.msh"),
+        overlapping_stones(),
+    );
+    refused(
+        &scenario_with(&[]),
+        &files,
+        &[
+            "drop-on-block-stone.json: stones[1] and stones[0] overlap by",
+            "the stones must not interpenetrate",
+        ],
+    );
+}
+
+/// Asserts that every CSV of the run folder reads back whole (no torn row) and that no partial
+/// file is left.
+fn assert_folder_valid(r: &Run) {
+    let mut stack = vec![r.out.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            let name = e.file_name().to_string_lossy().into_owned();
+            assert!(
+                !name.contains(".partial") && !name.contains(".tmp"),
+                "left behind: {}",
+                p.display()
+            );
+            if p.is_dir() {
+                stack.push(p);
+            } else if name.ends_with(".csv") {
+                cosim_io::csv::CsvTable::read(&p).unwrap_or_else(|e| panic!("{e}"));
+            }
+        }
+    }
+}
+
+/// A mesh the stone cannot reach (the block moved 1 m aside): the run goes on (a user may mean
+/// it), but the terminal shows the DEM's warning naming the scenario file and `fem.interface`.
+#[test]
+fn a_mesh_out_of_the_stones_reach_is_warned_about() {
+    let text = scenario_with(&[("duration = 0.15 ", "steps = 200\n#")]);
+    let mesh = shipped_scenario("drop-on-block-block.msh");
+    // Every node's x moved by 1 m: the node lines of a Gmsh 2.2 file are "id x y z".
+    let mut moved = String::new();
+    let mut in_nodes = false;
+    for line in mesh.lines() {
+        match line {
+            "$Nodes" => in_nodes = true,
+            "$EndNodes" => in_nodes = false,
+            _ => {}
+        }
+        let f: Vec<&str> = line.split_whitespace().collect();
+        if in_nodes && f.len() == 4 {
+            let x: f64 = f[1].parse().unwrap();
+            moved.push_str(&format!("{} {} {} {}\n", f[0], x + 1.0, f[2], f[3]));
+        } else {
+            moved.push_str(line);
+            moved.push('\n');
+        }
+    }
+    let files = files(moved, shipped_scenario("drop-on-block-stone.json"));
+    let r =
+        start_with_files("out-of-reach", &text, &files).wait(std::time::Duration::from_secs(60));
+    r.assert_code(0);
+    r.assert_message(&[
+        "dem participant:",
+        "scenario.toml: no stone can reach the FEM interface (fem.interface: 32 triangles",
+    ]);
+    assert_folder_valid(&r);
+    r.assert_clean();
+}
+
+/// A dt of 1e-9 s, far below both critical steps: the run starts, warns at once with the step
+/// count, and once its first steps are timed with the projected wall time; Ctrl-C then stops it
+/// in order (exit 130) with a valid run folder.
+#[test]
+fn a_needlessly_small_dt_is_warned_about_with_the_projected_wall_time() {
+    let text = scenario_with(&[("duration = 0.15 ", "duration = 0.15\ndt = 1e-9\n#")]);
+    let running = start_with_files("tiny-dt", &text, &shipped_files());
+    let log = running.out.join("logs/orchestrator.log");
+    let t = std::time::Instant::now();
+    while !std::fs::read_to_string(&log)
+        .unwrap_or_default()
+        .contains("projected wall time of the remaining")
+    {
+        assert!(
+            t.elapsed() < std::time::Duration::from_secs(60),
+            "no projection in {}",
+            log.display()
+        );
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // SAFETY: plain syscall on the orchestrator the test started.
+    unsafe { libc::kill(running.child.id() as i32, libc::SIGINT) };
+    let r = running.wait(std::time::Duration::from_secs(60));
+    r.assert_code(130);
+    r.assert_message(&[
+        "scenario.toml: simulation.dt = 1e-9 s is 1/",
+        "150000000 steps",
+        "projected wall time of the remaining",
+    ]);
+    assert_folder_valid(&r);
+    r.assert_clean();
+}
+
+/// A duration of 1e6 s is refused before the first step, naming the key and the step count.
+#[test]
+fn an_endless_duration_is_refused() {
+    let text = scenario_with(&[("duration = 0.15 ", "duration = 1e6 ")]);
+    let r = start_with_files("endless", &text, &shipped_files())
+        .wait(std::time::Duration::from_secs(60));
+    r.assert_code(2);
+    r.assert_message(&[
+        "scenario.toml: simulation.duration = 1e6 s at dt = ",
+        "choose a shorter run",
+    ]);
+    assert!(!r.out.join("monitors.csv").exists() || r.read("monitors.csv").lines().count() <= 1);
+    assert_folder_valid(&r);
+    r.assert_clean();
 }

@@ -68,6 +68,14 @@ impl DemParticipant {
     }
 }
 
+/// Warns when no stone can reach the FEM interface (a mesh or bed in the wrong place): the run
+/// would couple nothing. A warning, not an error: a user may mean it, e.g. to run the FEM alone.
+fn warn_if_out_of_reach(scene: &dem::scene::Scene, config: &Path) {
+    if let Some(m) = dem::fem_reach::out_of_reach(scene) {
+        tracing::warn!("{}: {m}", config.display());
+    }
+}
+
 impl DemSolver for DemParticipant {
     type Running = RunningDem;
 
@@ -113,7 +121,8 @@ impl DemSolver for DemParticipant {
                 }
                 scene
                     .set_fem_surface(&interface.nodes, &interface.triangles)
-                    .map_err(setup_error)?
+                    .map_err(setup_error)?;
+                warn_if_out_of_reach(&scene, &self.config);
             }
         }
         let writer = match &info.restore_from {

@@ -73,6 +73,8 @@ fn real_main() -> anyhow::Result<()> {
                 .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
         )
         .with_writer(std::io::stderr)
+        // Colours only on a terminal: as a participant, stderr is the run's log file.
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
     let Some(command) = cli.command else {
@@ -112,10 +114,11 @@ fn real_main() -> anyhow::Result<()> {
             fem::mesh::gmsh::write_msh22(&mesh, &out)?;
         }
         Command::Info { config } => {
-            let scenario = fem::Scenario::load(&config)?;
-            let cfg = scenario.fem()?;
-            let model = fem::Model::from_config(cfg, &scenario.base_dir)?;
-            let interface = fem::Interface::new(model.mesh(), &cfg.interface)?;
+            let file = |e| participant::in_file(&config, e);
+            let scenario = fem::Scenario::load(&config).map_err(file)?;
+            let cfg = scenario.fem().map_err(file)?;
+            let model = fem::Model::from_config(cfg, &scenario.base_dir).map_err(file)?;
+            let interface = fem::Interface::new(model.mesh(), &cfg.interface).map_err(file)?;
             let info = serde_json::json!({
                 "nodes": model.mesh().n_nodes(),
                 "tets": model.mesh().n_tets(),
@@ -144,10 +147,11 @@ fn participant(args: &protocol::participant::cli::ParticipantArgs) -> anyhow::Re
     }
     match args.mode(protocol::Role::Fem).map_err(anyhow::Error::msg)? {
         Mode::Check { config } => {
-            let scenario = fem::Scenario::load(&config)?;
-            let cfg = scenario.fem()?;
-            let model = fem::Model::from_config(cfg, &scenario.base_dir)?;
-            let interface = fem::Interface::new(model.mesh(), &cfg.interface)?;
+            let file = |e| participant::in_file(&config, e);
+            let scenario = fem::Scenario::load(&config).map_err(file)?;
+            let cfg = scenario.fem().map_err(file)?;
+            let model = fem::Model::from_config(cfg, &scenario.base_dir).map_err(file)?;
+            let interface = fem::Interface::new(model.mesh(), &cfg.interface).map_err(file)?;
             eprintln!(
                 "{}: [fem] ok: {} nodes, {} tets, {} interface nodes, critical dt {:e} s",
                 config.display(),

@@ -48,6 +48,15 @@ fn setup_error(e: FemError) -> SolverError {
     SolverError::new(code, e.to_string())
 }
 
+/// A setup error of the scenario file `config`: errors of its keys are prefixed with its path
+/// (those of other files, e.g. a mesh, name theirs).
+pub fn in_file(config: &Path, e: FemError) -> FemError {
+    match e {
+        FemError::Config(m) => FemError::Config(format!("{}: {m}", config.display())),
+        other => other,
+    }
+}
+
 impl FemParticipant {
     /// A participant for the `[fem]` table of the scenario file `config`, writing into `out`.
     /// The file is read at Setup, so that its errors reach the orchestrator as a Failed status.
@@ -63,12 +72,13 @@ impl FemSolver for FemParticipant {
     type Running = RunningFem;
 
     fn setup(&mut self, info: &SetupInfo) -> Result<(FemSetup, RunningFem), SolverError> {
-        let scenario = Scenario::load(&self.config).map_err(setup_error)?;
-        let cfg = scenario.fem().map_err(setup_error)?.clone();
-        let mut model = Model::from_config(&cfg, &scenario.base_dir).map_err(setup_error)?;
+        let file = |e| setup_error(in_file(&self.config, e));
+        let scenario = Scenario::load(&self.config).map_err(file)?;
+        let cfg = scenario.fem().map_err(file)?.clone();
+        let mut model = Model::from_config(&cfg, &scenario.base_dir).map_err(file)?;
         // The coupling surface, on the model's mesh (elements in solver order); its nodes carry
         // the coupling forces as the model's nodal loads (zero until the first forces arrive).
-        let iface = Interface::new(model.mesh(), &cfg.interface).map_err(setup_error)?;
+        let iface = Interface::new(model.mesh(), &cfg.interface).map_err(file)?;
         model
             .set_nodal_loads(&NodalLoads::zero(iface.nodes.clone()))
             .map_err(setup_error)?;

@@ -67,7 +67,15 @@ pub const STEPS_TOLERANCE: f64 = 1e-9;
 /// configuration readers).
 pub fn steps_in(duration: f64, dt: f64) -> u64 {
     let r = duration / dt;
-    (r - STEPS_TOLERANCE * r.max(1.0)).ceil().max(1.0) as u64
+    // Snap to the nearest whole number within the tolerance; never subtract it from r, which
+    // above 5e8 steps would drop whole steps and leave part of the duration uncovered.
+    let k = r.round();
+    let n = if (r - k).abs() <= STEPS_TOLERANCE * r.max(1.0) {
+        k
+    } else {
+        r.ceil()
+    };
+    n.max(1.0) as u64
 }
 
 #[cfg(test)]
@@ -137,5 +145,9 @@ mod tests {
         assert_eq!(steps_in(1e-9, 1.0), 1);
         // A step longer than the duration: one step.
         assert_eq!(steps_in(0.5, 1.0), 1);
+        // Huge counts keep every step: the tolerance snaps, it does not subtract (1e-9 of 2e11
+        // is 200 steps).
+        assert_eq!(steps_in(1e6, 5e-6), 200_000_000_000);
+        assert_eq!(steps_in(1e6 + 1e-3, 1e-3), 1_000_000_001);
     }
 }
