@@ -125,6 +125,7 @@ impl CheckpointPlan<'_> {
         steps: u64,
         tmp: &Path,
     ) -> Result<Option<Refusal>, RunError> {
+        let started = Instant::now();
         let fin = self.out.join("checkpoints").join(format!("step-{steps}"));
         std::fs::create_dir_all(tmp).map_err(|e| {
             RunError::new(
@@ -179,7 +180,20 @@ impl CheckpointPlan<'_> {
                 format!("cannot finish checkpoint {}: {e}", fin.display()),
             )
         })?;
-        tracing::info!(steps, dir = %fin.display(), "checkpoint written");
+        let bytes: u64 = std::fs::read_dir(&fin)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| e.metadata().ok())
+            .map(|m| m.len())
+            .sum();
+        tracing::info!(
+            steps,
+            dir = %fin.display(),
+            bytes,
+            seconds = started.elapsed().as_secs_f64(),
+            "checkpoint written"
+        );
         prune(&self.out.join("checkpoints"), self.keep);
         Ok(None)
     }
