@@ -62,22 +62,7 @@ impl Coordinator {
     /// Creates all services of `run`. Fails if any already exists (a run id must be fresh).
     pub fn create(run: &RunId) -> Result<Coordinator, Error> {
         let node = Node::create(&format!("orchestrator-{run}"))?;
-        // Clean up what crashed processes of earlier runs (participants, or a killed
-        // orchestrator) left behind, and say so.
-        let (cleaned, failed) = node.cleanup_dead_nodes();
-        if cleaned > 0 || failed > 0 {
-            tracing::info!(
-                cleaned,
-                failed,
-                "removed the {} resources of {cleaned} dead processes of earlier runs{}",
-                transport::NAME,
-                if failed > 0 {
-                    format!(" ({failed} could not be removed)")
-                } else {
-                    String::new()
-                }
-            );
-        }
+        // Creating the node removed what crashed processes of earlier runs left (and said so).
         let status_event = node.event_service(&run.status_event(), Mode::Create)?;
         let listener = status_event
             .listener()

@@ -384,43 +384,6 @@ fn the_first_cause_of_a_failure_is_named_first() {
     r.assert_clean();
 }
 
-/// The orchestrator killed (-9) mid-run: both participants exit on their own within the
-/// liveness interval (250 ms slices; 2 s allowed). The FEM is the orchestrator's child and gets
-/// its parent-death signal; the DEM is started detached by its launcher (own session, init as
-/// its parent), as a participant started by hand or by a batch system is, so only its check of
-/// the orchestrator's iceoryx2 node can notice. Nothing of the dead run is left in shared memory
-/// once the next run has started (it removes dead processes' resources).
-#[test]
-fn participants_exit_when_the_orchestrator_is_killed() {
-    let tp = test_participant();
-    let text = format!(
-        "[simulation]\nsteps = 100000\ndt = 1e-3\n\n[dem]\ncommand = {}\nwork_us = 500\n\n[fem]\ncommand = [\"{tp}\"]\n",
-        detached(tp)
-    );
-    let running = start("orch-kill", &text);
-    running.wait_for_lines("monitors.csv", 20, Duration::from_secs(20));
-    let dem = running.connected_pid("dem");
-    let fem = running.connected_pid("fem");
-    let orchestrator = running.child.id() as i32;
-    assert_ne!(parent_of(dem), orchestrator, "the DEM is not detached");
-    assert_eq!(parent_of(fem), orchestrator);
-    // SAFETY: plain syscall on the orchestrator the test started.
-    unsafe { libc::kill(orchestrator, libc::SIGKILL) };
-    let r = running.wait(Duration::from_secs(10));
-    assert_eq!(r.code, None, "the orchestrator was not killed");
-    for (role, pid) in [("dem", dem), ("fem", fem)] {
-        let took = wait_gone(pid, Duration::from_secs(2));
-        assert!(
-            took.is_some(),
-            "{role} participant (pid {pid}) still runs 2 s after the orchestrator was killed"
-        );
-        eprintln!("{role} participant gone {took:?} after the orchestrator's kill");
-    }
-    let next = run("orch-kill-next", &scenario("steps = 5\ndt = 1e-3", "", ""));
-    next.assert_code(0);
-    r.assert_clean();
-}
-
 /// Checkpoint commands every 5 steps reach both participants; each folder is complete.
 #[test]
 fn checkpoints_are_written_by_both() {

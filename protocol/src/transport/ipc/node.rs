@@ -35,14 +35,33 @@ impl Node {
         init_logging();
         let name = NodeName::new(label)
             .map_err(|e| Failure::new(e).context(format!("node name '{label}'")))?;
+        // iceoryx2 would remove dead nodes' resources silently as the node is created; this
+        // does it right after, to say so.
+        let mut config = Config::global_config().clone();
+        config.global.node.cleanup_dead_nodes_on_creation = false;
         let inner = NodeBuilder::new()
             .name(&name)
+            .config(&config)
             // The participants never get SIGINT from the terminal (own process group) and the
             // orchestrator handles it itself; iceoryx2 must not swallow it.
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| Failure::new(e).context("creating node"))?;
-        Ok(Node { inner })
+        let node = Node { inner };
+        let (cleaned, failed) = node.cleanup_dead_nodes();
+        if cleaned > 0 || failed > 0 {
+            tracing::info!(
+                cleaned,
+                failed,
+                "removed the iceoryx2 resources of {cleaned} dead processes of earlier runs{}",
+                if failed > 0 {
+                    format!(" ({failed} could not be removed)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+        Ok(node)
     }
 
     /// Whether the peer's node is alive (`None` from iceoryx2 means it is gone: cleaned up).
