@@ -85,13 +85,22 @@ impl CheckpointPlan<'_> {
                     r.message
                 ),
             )),
-            Reason::Period | Reason::Interrupt => {
+            Reason::Period => {
                 tracing::warn!(
                     "no checkpoint after {steps} steps: the {} participant cannot checkpoint ({}); no further periodic checkpoints in this run",
                     r.role,
                     r.message
                 );
                 self.period = None;
+                Ok(())
+            }
+            Reason::Interrupt => {
+                procs.excused[r.role.index()] = true;
+                tracing::warn!(
+                    "no checkpoint at the interrupt after {steps} steps: the {} participant cannot checkpoint ({})",
+                    r.role,
+                    r.message
+                );
                 Ok(())
             }
         }

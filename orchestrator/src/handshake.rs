@@ -154,9 +154,16 @@ pub(crate) fn stop(
     }
     procs.interrupted = false;
     procs.stopping = true;
-    let r = wait_for(coord, procs, &Role::ALL, timeout, phase)?;
-    for s in &r {
-        expect(s, StatusKind::Stopped, None, phase)?;
+    for role in Role::ALL {
+        match wait_for(coord, procs, &[role], timeout, phase) {
+            Ok(r) => expect(&r[0], StatusKind::Stopped, None, phase)?,
+            // A participant excused from Stop (it refused the interrupt's checkpoint, and the
+            // protocol lets it exit after a Failed) that has exited answers nothing.
+            Err(_)
+                if procs.excused[role.index()] && procs.p[role.index()].exit_reason().is_some() => {
+            }
+            Err(e) => return Err(e),
+        }
     }
     Ok(())
 }

@@ -48,6 +48,10 @@ pub(crate) struct Procs {
     pub interrupted: bool,
     /// Once Stop is sent, a further Ctrl-C no longer cuts the orderly shutdown short.
     pub stopping: bool,
+    /// Participants that refused the checkpoint after an interrupt, by [`Role::index`]: they may
+    /// exit before Stop (the protocol lets a participant exit after any Failed), and the run
+    /// still ends as interrupted.
+    pub excused: [bool; 2],
     /// Each participant's log file.
     pub logs: [PathBuf; 2],
 }
@@ -79,6 +83,7 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
         p: Vec::new(),
         interrupted: false,
         stopping: false,
+        excused: [false; 2],
         logs: Role::ALL.map(|r| launch::log_path(out, r)),
     };
     let driven = start_participants(sc, opts, &cmdlines, &mut procs)
@@ -102,7 +107,7 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
 
     end_participants(&coord, &mut procs.p, result.is_err());
     if result.is_ok()
-        && let Err(e) = check_exits(&mut procs.p)
+        && let Err(e) = check_exits(&mut procs.p, procs.excused)
     {
         result = Err(e);
     }
@@ -281,9 +286,13 @@ fn end_participants(coord: &Coordinator, procs: &mut [Participant], failed: bool
     }
 }
 
-/// After an orderly stop, a participant that did not exit with status 0 fails the run.
-fn check_exits(procs: &mut [Participant]) -> Result<(), RunError> {
-    match procs.iter_mut().find_map(|p| (!p.succeeded()).then_some(p)) {
+/// After an orderly stop, a participant that did not exit with status 0 fails the run (unless it
+/// was excused from Stop).
+fn check_exits(procs: &mut [Participant], excused: [bool; 2]) -> Result<(), RunError> {
+    match procs
+        .iter_mut()
+        .find_map(|p| (!excused[p.role.index()] && !p.succeeded()).then_some(p))
+    {
         Some(p) => {
             let reason = p.exit_reason().unwrap_or_default();
             Err(RunError::new(

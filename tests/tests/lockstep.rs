@@ -255,18 +255,24 @@ fn ctrl_c_stops_cleanly() {
 
 /// A participant that refuses the checkpoint after a Ctrl-C at once (Failed{Unsupported}, while
 /// the other answers Done): the run still ends as interrupted, exit 130, with no checkpoint left
-/// (not even a partial one) and both participants stopped in order. Before, the other's pending
-/// Done was read as the answer to Stop (exit 6).
+/// (not even a partial one) and both participants stopped in order; also when the refusing one
+/// exits right after its refusal, as a participant may after any Failed. Before, the other's
+/// pending Done was read as the answer to Stop (exit 6).
 #[test]
 fn ctrl_c_with_a_participant_that_cannot_checkpoint_exits_130() {
-    for seat in ["dem", "fem"] {
+    for (seat, then) in [
+        ("dem", ""),
+        ("fem", ""),
+        ("fem", "\nexit_after_refusing = true"),
+    ] {
+        let refuse = format!("refuse_checkpoint = true{then}");
         let (dem, fem) = match seat {
-            "dem" => ("work_us = 500\nrefuse_checkpoint = true", ""),
-            _ => ("work_us = 500", "refuse_checkpoint = true"),
+            "dem" => (format!("work_us = 500\n{refuse}"), String::new()),
+            _ => ("work_us = 500".to_string(), refuse),
         };
         let running = start(
             "sigint-refuse",
-            &scenario("steps = 100000\ndt = 1e-3", dem, fem),
+            &scenario("steps = 100000\ndt = 1e-3", &dem, &fem),
         );
         running.wait_for_lines("dem/order.log", 20, Duration::from_secs(20));
         // SAFETY: plain syscall on the orchestrator the test started.
@@ -279,7 +285,9 @@ fn ctrl_c_with_a_participant_that_cannot_checkpoint_exits_130() {
             r.stderr
         );
         assert_eq!(r.read("dem/finished"), "ok");
-        assert_eq!(r.read("fem/finished"), "ok");
+        if then.is_empty() {
+            assert_eq!(r.read("fem/finished"), "ok");
+        }
         let left: Vec<_> = std::fs::read_dir(r.out.join("checkpoints"))
             .map(|d| d.flatten().map(|e| e.file_name()).collect())
             .unwrap_or_default();

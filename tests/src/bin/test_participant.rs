@@ -16,6 +16,7 @@
 //! nan_at = 5          # publish a NaN at this step
 //! announce_version = 999  # announce another protocol version in Hello
 //! refuse_checkpoint = true  # answer every Checkpoint with Failed{Unsupported} and go on
+//! exit_after_refusing = true  # with refuse_checkpoint: exit 1 at the next Stop, unanswered
 //! fail_after_ready = true   # FEM: send Ready, then at once Failed{Internal}, and exit 1 (as an
 //!                           # outside developer's participant did), without publishing kinematics
 //! critical_dt = 1e-3  # reported critical step (default: unlimited)
@@ -61,6 +62,9 @@ struct Table {
     /// Answer every Checkpoint with Failed{Unsupported} (and go on), as a participant that cannot
     /// checkpoint does.
     refuse_checkpoint: Option<bool>,
+    /// With `refuse_checkpoint`: after a refusal, exit 1 at Stop without answering it (as a
+    /// participant that exits after any Failed would be gone by then).
+    exit_after_refusing: Option<bool>,
     /// FEM: Ready, then at once Failed{Internal} and exit 1, without any kinematics.
     fail_after_ready: Option<bool>,
     critical_dt: Option<f64>,
@@ -376,6 +380,11 @@ impl Running for Test {
     }
 
     fn finish(&mut self) -> Result<(), SolverError> {
+        if self.table.exit_after_refusing == Some(true) && self.out.join("refused.log").exists() {
+            // Gone after its refusal: it answers no Stop (the driver cannot exit between its
+            // Failed and the next command, so the exit comes with that command).
+            std::process::exit(1);
+        }
         std::fs::write(self.out.join("finished"), "ok")
             .map_err(|e| SolverError::new(FailCode::Io, e.to_string()))
     }
