@@ -109,8 +109,8 @@ impl CheckpointPlan<'_> {
     /// Asks both participants for a checkpoint of `steps` completed steps, in
     /// `checkpoints/step-<steps>`; the folder is renamed into place only when both are done and
     /// the metadata is written, and older checkpoints beyond `keep` are removed only then. On any
-    /// failure or refusal the partial folder is removed, and the newer checkpoints stay as they
-    /// were. Returns the refusal of a participant that cannot checkpoint.
+    /// failure or refusal the partial folder is removed, and the complete checkpoints stay as
+    /// they were. Returns the refusal of a participant that cannot checkpoint.
     pub(crate) fn write(
         &mut self,
         coord: &mut Coordinator,

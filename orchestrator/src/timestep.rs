@@ -99,10 +99,18 @@ pub(crate) fn check_length(
     };
     let wasteful = limit.is_finite() && dt * WASTEFUL_DT < limit;
     if wasteful {
+        // With a duration, the automatic dt would need fewer steps; with a step count, the run
+        // only covers less time.
+        let instead = match sc.length {
+            Length::Duration(d) => format!(
+                ", where the automatic dt would take {}",
+                timestep::steps_in(d, sc.dt_safety * limit)
+            ),
+            Length::Steps(_) => String::new(),
+        };
         tracing::warn!(
-            "{path}: simulation.dt = {dt:e} s is 1/{:.0} of the largest stable step ({limit:e} s, {who} participant): {steps} steps, where the automatic dt would take {}; the projected wall time follows after the first seconds",
-            limit / dt,
-            step_count(sc.length, sc.dt_safety * limit)
+            "{path}: simulation.dt = {dt:e} s is 1/{:.0} of the largest stable step ({limit:e} s, {who} participant): {steps} steps{instead}; the projected wall time follows after the first seconds",
+            limit / dt
         );
     }
     Ok(wasteful)
