@@ -113,7 +113,8 @@ pub fn check_sample<T: Pod>(
     Ok(())
 }
 
-/// Checks the interface the FEM sent: every triangle's nodes exist.
+/// Checks an interface (as the FEM publishes it, and as the DEM receives it): every triangle's
+/// nodes exist.
 pub fn check_interface(nodes: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(), Error> {
     if let Some(bad) = triangles
         .iter()
@@ -121,7 +122,7 @@ pub fn check_interface(nodes: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(),
         .find(|&&i| i as usize >= nodes.len())
     {
         return Err(Error::Protocol(format!(
-            "interface triangle refers to node {bad}, but the FEM sent {} nodes",
+            "interface triangle refers to node {bad}, but the interface has only {} nodes",
             nodes.len()
         )));
     }

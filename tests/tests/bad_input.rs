@@ -284,28 +284,6 @@ fn overlapping_stones_name_the_stones() {
     );
 }
 
-/// Asserts that every CSV of the run folder reads back whole (no torn row) and that no partial
-/// file is left.
-fn assert_folder_valid(r: &Run) {
-    let mut stack = vec![r.out.clone()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let p = e.path();
-            let name = e.file_name().to_string_lossy().into_owned();
-            assert!(
-                !name.contains(".partial") && !name.contains(".tmp"),
-                "left behind: {}",
-                p.display()
-            );
-            if p.is_dir() {
-                stack.push(p);
-            } else if name.ends_with(".csv") {
-                cosim_io::csv::CsvTable::read(&p).unwrap_or_else(|e| panic!("{e}"));
-            }
-        }
-    }
-}
-
 /// A mesh the stone cannot reach (the block moved 1 m aside): the run goes on (a user may mean
 /// it), but the terminal shows the DEM's warning naming the scenario file and `fem.interface`.
 #[test]
@@ -338,7 +316,7 @@ fn a_mesh_out_of_the_stones_reach_is_warned_about() {
         "dem participant:",
         "scenario.toml: no stone can reach the FEM interface (fem.interface: 32 triangles",
     ]);
-    assert_folder_valid(&r);
+    r.assert_folder_valid();
     r.assert_clean();
 }
 
@@ -371,7 +349,7 @@ fn a_needlessly_small_dt_is_warned_about_with_the_projected_wall_time() {
         "150000000 steps",
         "projected wall time of the remaining",
     ]);
-    assert_folder_valid(&r);
+    r.assert_folder_valid();
     r.assert_clean();
 }
 
@@ -387,6 +365,6 @@ fn an_endless_duration_is_refused() {
         "choose a shorter run",
     ]);
     assert!(!r.out.join("monitors.csv").exists() || r.read("monitors.csv").lines().count() <= 1);
-    assert_folder_valid(&r);
+    r.assert_folder_valid();
     r.assert_clean();
 }

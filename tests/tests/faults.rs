@@ -230,26 +230,8 @@ fn a_full_disk_stops_the_run_and_it_resumes_once_space_is_freed() {
             assert!(has, "checkpoint {n} lacks the {part} part");
         }
     }
-    for f in ["monitors.csv", "dem/monitors.csv"] {
-        if r.out.join(f).exists() {
-            r.csv(f);
-        }
-    }
-    // No half-written file (temporary files of atomic writes, partial checkpoints or plots).
-    let mut stack = vec![r.out.clone()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap().flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            assert!(
-                !name.contains(".partial") && !name.contains(".tmp"),
-                "left behind: {}",
-                e.path().display()
-            );
-            if e.path().is_dir() {
-                stack.push(e.path());
-            }
-        }
-    }
+    // Every CSV readable to its last complete row, no half-written file.
+    r.assert_folder_valid();
     r.assert_clean();
     disk.resize("64m");
     r.resume();

@@ -199,16 +199,7 @@ impl FemLink {
         nodes: &[[f64; 3]],
         triangles: &[[u32; 3]],
     ) -> Result<(), Error> {
-        if let Some(bad) = triangles
-            .iter()
-            .flatten()
-            .find(|&&i| i as usize >= nodes.len())
-        {
-            return Err(Error::Protocol(format!(
-                "interface triangle refers to node {bad}, but there are only {} nodes",
-                nodes.len()
-            )));
-        }
+        check_interface(nodes, triangles)?;
         let np = ArrayPublisher::new(
             "interface nodes",
             self.run_tag,

@@ -263,6 +263,28 @@ impl Run {
         );
     }
 
+    /// Asserts that every CSV of the run folder reads back whole (no torn row) and that no
+    /// half-written file is left (temporary files of atomic writes, partial checkpoints or plots).
+    pub fn assert_folder_valid(&self) {
+        let mut stack = vec![self.out.clone()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap().flatten() {
+                let p = e.path();
+                let name = e.file_name().to_string_lossy().into_owned();
+                assert!(
+                    !name.contains(".partial") && !name.contains(".tmp"),
+                    "left behind: {}",
+                    p.display()
+                );
+                if p.is_dir() {
+                    stack.push(p);
+                } else if name.ends_with(".csv") {
+                    CsvTable::read(&p).unwrap_or_else(|e| panic!("{e}"));
+                }
+            }
+        }
+    }
+
     /// The complete checkpoints (`step-N`) of the run folder, by N, after checking that each
     /// has its metadata and that no partial one is left.
     pub fn checkpoints(&self) -> Vec<u64> {
