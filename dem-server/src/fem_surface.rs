@@ -85,6 +85,21 @@ pub struct FemSurface {
 }
 
 impl FemSurface {
+    /// Nodal forces (N) of triangle k that carry the moment `m` (N·m, normal to the triangle, as the
+    /// twisting moment of a prism contact is): fᵢ = m × rᵢ / Σ|rⱼ|², rᵢ the corners from the triangle's
+    /// centroid. They sum to zero and their moment is m, so the force the FEM receives is unchanged.
+    pub fn couple(&self, k: usize, m: &Vector3<f64>) -> [Vector3<f64>; 3] {
+        let t = self.triangles[k];
+        let p = t.map(|i| self.positions[i as usize]);
+        let c = (p[0] + p[1] + p[2]) / 3.0;
+        let r = p.map(|q| q - c);
+        let s: f64 = r.iter().map(|x| x.norm_squared()).sum();
+        if !(s > 0.0) || *m == Vector3::zeros() {
+            return [Vector3::zeros(); 3];
+        }
+        r.map(|x| m.cross(&x) / s)
+    }
+
     /// Creates the surface from reference positions and triangles (indices into the node list).
     pub fn new(
         positions: &[[f64; 3]],

@@ -32,6 +32,8 @@ pub struct PairResult {
     pub fn_: Vector3<f64>,
     /// Shear force on B (N).
     pub fs: Vector3<f64>,
+    /// Twisting moment on B about the normal (N·m); A gets the opposite.
+    pub torque: Vector3<f64>,
     /// Barycentric weights of the point of action (FEM triangles only).
     pub weights: [f64; 3],
 }
@@ -166,14 +168,20 @@ pub fn evaluate(w: &World, p: &mut Pair, s: &mut Scratch) {
     let kin = RelKin {
         v_rel: b.velocity - ba.point_velocity(&g.centroid),
         omega_sum: ba.angvel + b.angvel,
+        omega_rel: b.angvel - ba.angvel,
     };
-    let ContactForce { normal, shear } = volumetric(&g, pm, &kin, b.m_eff, w.dt, &mut p.shear);
+    let ContactForce {
+        normal,
+        shear,
+        torque,
+    } = volumetric(&g, pm, &kin, b.m_eff, w.dt, &mut p.shear);
     p.result = Some(PairResult {
         volume: g.volume,
         centroid: g.centroid,
         normal: g.normal,
         fn_: normal,
         fs: shear,
+        torque,
         weights: b.weights,
     });
 }

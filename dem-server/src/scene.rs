@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::broad::{Aabb, sweep_and_prune};
 use crate::contact::geometry::Scratch;
+use crate::contact::law::twist_stiffness;
 use crate::contact::material::{Material, PairMaterial, combine};
 use crate::dynamics::integrator::advance;
 use crate::dynamics::{Body, Motion};
@@ -234,7 +235,8 @@ impl Scene {
     /// of action moves under that force as a mass 1/w with w = 1/m + (p×n)ᵀ I⁻¹ (p×n) (translation plus
     /// rotation about the centroid, I the principal inertia), largest at a corner of the face; a partner
     /// at most as mobile doubles w: ω_f² = 2·K_f·w_f. The shear spring (ks in N/m) the same way with the
-    /// lever arm bounded by the circumscribed radius r about the weakest axis: ω_s² = 2·ks·(1/m + r²/I_min).
+    /// lever arm bounded by the circumscribed radius r about the weakest axis, plus the twisting spring
+    /// k_t = ks·A_f/(2π) of the largest face: ω_s² = 2·(ks·(1/m + r²/I_min) + k_t/I_min).
     pub fn critical_dt(&self) -> f64 {
         let n = self.materials.len();
         let mut dt = f64::INFINITY;
@@ -260,8 +262,13 @@ impl Scene {
                     .fold(0.0, f64::max);
                 w2 = w2.max(2.0 * kn * shape.face_area(f) * (inv_m + rot));
             }
+            // The twisting spring of a contact on face f, ks·A_f/(2π) (see `contact::law`), turns the
+            // stone about the same weakest axis at worst; the two moments add.
             let r = shape.radius;
-            w2 = w2.max(2.0 * ks * (inv_m + r * r * inv_i.max()));
+            let twist = (0..shape.n_faces())
+                .map(|f| twist_stiffness(ks, shape.face_area(f)))
+                .fold(0.0, f64::max);
+            w2 = w2.max(2.0 * (ks * (inv_m + r * r * inv_i.max()) + twist * inv_i.max()));
             if w2 > 0.0 {
                 dt = dt.min(2.0 / w2.sqrt());
             }
@@ -386,17 +393,18 @@ impl Scene {
             let f = r.fn_ + r.fs;
             let a = p.a as usize;
             self.forces[a] -= f;
-            self.torques[a] -= (r.centroid - self.bodies[a].pos).cross(&f);
+            self.torques[a] -= (r.centroid - self.bodies[a].pos).cross(&f) + r.torque;
             match p.other {
                 Other::Body(j) => {
                     let j = j as usize;
                     self.forces[j] += f;
-                    self.torques[j] += (r.centroid - self.bodies[j].pos).cross(&f);
+                    self.torques[j] += (r.centroid - self.bodies[j].pos).cross(&f) + r.torque;
                 }
                 Other::Tri(k) => {
                     let tri = self.fem.triangles[k as usize];
-                    for (node, w) in tri.iter().zip(r.weights) {
-                        self.fem.nodal_forces[*node as usize] += f * w;
+                    let couple = self.fem.couple(k as usize, &r.torque);
+                    for ((node, w), c) in tri.iter().zip(r.weights).zip(couple) {
+                        self.fem.nodal_forces[*node as usize] += f * w + c;
                     }
                 }
                 Other::Wall(_) => {}

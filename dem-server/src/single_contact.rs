@@ -139,6 +139,7 @@ pub fn evaluate(input: &ContactIn) -> Result<ContactOut> {
     let kin = RelKin {
         v_rel: Vector3::zeros(),
         omega_sum: Vector3::zeros(),
+        omega_rel: Vector3::zeros(),
     };
     let f = volumetric(&g, &pm, &kin, 1.0, 0.0, &mut st);
     Ok(ContactOut {

@@ -121,6 +121,81 @@ fn cube_at_rest_on_plane() {
     println!("rest on plane: V = {v:e}, mg/kn = {vref:e}");
 }
 
+/// Twisting: a cube lying face-on on a wall is set spinning about the wall normal at ω0 = 1 rad/s with
+/// Cundall damping off. A point force at the overlap's centroid has no moment about that axis, so without
+/// the twisting spring–slider the cube would spin for ever. With it, the spin is braked at the full-slip
+/// moment of an even pressure over the face taken as a disc of its area, M = (2/3)·tanφ·mg·a/√π: the
+/// angular momentum falls by exactly M·dt per step. Tolerances: the settled weight carries the rest
+/// residual of 1e-5 relative (see `cube_at_rest_on_plane`), so M is checked to 1e-4. After the stop the
+/// cube is held by the spring k_t = ks·a²/(2π): it oscillates elastically with a moment of at most M, so
+/// its angle stays within 2M/k_t and its spin within 2M/√(k_t·I) (1 % for the leap-frog's period error).
+#[test]
+fn spin_on_a_face_is_braked_by_twisting_friction_and_held() {
+    let a = 0.1;
+    let phi: f64 = 0.5;
+    let mut s = Scene::new(
+        vec![mat("stone", phi)],
+        Vector3::new(0.0, 0.0, -9.81),
+        0.3,
+        1e-3,
+    )
+    .unwrap();
+    s.add_wall(Wall::new(Vector3::zeros(), Vector3::z(), 0));
+    s.add_body(cube(a), at(0.5 * a), 0);
+    settle(&mut s, 0.2);
+    s.damping = 0.0;
+    let (m, iz) = (s.bodies[0].mass, s.bodies[0].inertia.z);
+    let w0 = 1.0;
+    s.bodies[0].set_angvel(Vector3::new(0.0, 0.0, w0));
+    let m_cap = 2.0 / 3.0 * phi.tan() * m * 9.81 * a / std::f64::consts::PI.sqrt();
+    let ks = 0.5 * KN * 0.25;
+    let k_t = ks * a * a / std::f64::consts::TAU;
+    let dt = s.critical_dt();
+    let t_stop = w0 * iz / m_cap;
+    let l0 = s.bodies[0].angmom.z;
+    // Slip phase: from the second step on the moment is at the cap (the first builds it up).
+    s.step(dt);
+    let l1 = s.bodies[0].angmom.z;
+    for k in 1..((0.8 * t_stop / dt) as usize) {
+        s.step(dt);
+        let l = s.bodies[0].angmom.z;
+        let expect = l1 - k as f64 * dt * m_cap;
+        assert!(
+            (l - expect).abs() <= 1e-4 * (l0 - expect),
+            "step {k}: L_z = {l:e}, expected {expect:e}"
+        );
+    }
+    settle_undamped(&mut s, 2.0 * t_stop, dt);
+    let angle = |s: &Scene| s.bodies[0].ori.scaled_axis().z;
+    let held = angle(&s);
+    let w_max = 2.0 * m_cap / (k_t * iz).sqrt() * 1.01;
+    for _ in 0..((0.05 / dt) as usize) {
+        s.step(dt);
+        assert!(
+            s.bodies[0].angvel.z.abs() <= w_max,
+            "spin {:e} rad/s",
+            s.bodies[0].angvel.z
+        );
+        assert!(
+            (angle(&s) - held).abs() <= 2.0 * m_cap / k_t,
+            "turned on by {:e} rad",
+            angle(&s) - held
+        );
+    }
+    println!(
+        "twist: stopped after {:.4} s at {:.3e} rad, held within {:.1e} rad",
+        t_stop,
+        held,
+        2.0 * m_cap / k_t
+    );
+}
+
+fn settle_undamped(s: &mut Scene, duration: f64, dt: f64) {
+    for _ in 0..(duration / dt) as usize {
+        s.step(dt);
+    }
+}
+
 /// Same on a FEM triangle (prism) much larger than the cube: V = mg/kn, and the nodal forces sum to the
 /// contact force (= the weight) to round-off.
 #[test]

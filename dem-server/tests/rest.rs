@@ -12,10 +12,11 @@ use rand::SeedableRng;
 /// 0.6 rad, density 2700, Cundall damping 0.3) at the reported critical step. Within 1.5 s they must be
 /// at rest — fastest stone below 0.01 m/s and kinetic energy below 1e-4 J, the bed's rest criterion (a
 /// 40 mm stone at 0.01 m/s has 4e-6 J; 1e-4 J is the whole bed moving at about that speed) — and stay
-/// at rest by that criterion for the next 0.2 s. The largest displacement over those 0.2 s is printed,
-/// not checked: a few stones held by two contacts still turn slowly about the line through them (or a
-/// stone lying on a face twists about its normal, which a single point force cannot resist), by about
-/// 2e-5 m in 0.2 s.
+/// at rest by that criterion for the next 0.2 s, no stone moving by more than 1e-5 m in that time (the
+/// issue's creep bound: a quarter of a percent of the smallest stone). Before the contacts resisted
+/// twisting, stones lying on a face kept turning about its normal, and stones held by two contacts about
+/// the line through them, by 2.1e-5 m in 0.2 s: a point force has no moment about those axes, and
+/// Cundall's damping cannot stop a motion that meets no force.
 #[test]
 fn heap_of_random_hulls_comes_to_rest_within_1_5_s_and_stays() {
     let mut s = hull_heap(&mut rand_pcg::Pcg64::seed_from_u64(2026), 200, 0.25);
@@ -52,4 +53,5 @@ fn heap_of_random_hulls_comes_to_rest_within_1_5_s_and_stays() {
         .map(|(b, p)| (b.pos - p).norm())
         .fold(0.0, f64::max);
     println!("largest displacement over the next 0.2 s: {creep:e} m");
+    assert!(creep <= 1e-5, "a stone crept by {creep:e} m in 0.2 s");
 }
