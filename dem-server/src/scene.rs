@@ -431,6 +431,12 @@ impl Scene {
         let n_contacts = self.pairs.iter().filter(|p| p.result.is_some()).count();
         let kinetic_energy = self.bodies.iter().map(Body::kinetic_energy).sum();
         let max_speed = self.bodies.iter().map(|b| b.vel.norm()).fold(0.0, f64::max);
+        let momentum = self
+            .bodies
+            .iter()
+            .filter(|b| b.motion == Motion::Free)
+            .map(|b| b.mass * b.vel)
+            .sum();
         let outside = self.container.map_or(0, |c| {
             self.bodies
                 .iter()
@@ -453,6 +459,7 @@ impl Scene {
             kinetic_energy,
             max_speed,
             outside,
+            momentum,
         }
     }
 }
@@ -472,4 +479,7 @@ pub struct Monitors {
     pub max_speed: f64,
     /// Stones whose centroid is outside the container.
     pub outside: usize,
+    /// Linear momentum of the free stones, Σ m·v (kg·m/s): with the forces on the FEM, the
+    /// impulse balance of a coupled run.
+    pub momentum: Vector3<f64>,
 }

@@ -13,13 +13,14 @@ use crate::exit::{Exit, RunError};
 use crate::resume::{self, CheckpointMeta};
 use crate::session::Procs;
 use crate::stepping::{cmd, expect, wait_for};
+use crate::timestep::Window;
 
 /// Where, how and how often coupled checkpoints are written.
 pub(crate) struct CheckpointPlan<'a> {
     /// The run folder.
     pub out: &'a Path,
-    /// The run's time step (s).
-    pub dt: f64,
+    /// The run's coupling window (s) and sub-steps.
+    pub window: Window,
     pub scheme: Scheme,
     /// Longest wait for both participants' answers.
     pub timeout: Duration,
@@ -174,9 +175,11 @@ impl CheckpointPlan<'_> {
             format: "cosim-checkpoint".into(),
             version: resume::CHECKPOINT_FORMAT_VERSION,
             step: steps,
-            time: steps as f64 * self.dt,
-            dt: self.dt,
+            time: steps as f64 * self.window.length,
+            dt: self.window.length,
             scheme: resume::scheme_name(self.scheme).into(),
+            dem_substeps: self.window.substeps[Role::Dem.index()],
+            fem_substeps: self.window.substeps[Role::Fem.index()],
         };
         resume::write_meta(tmp, &meta).map_err(|m| RunError::new(Exit::Internal, m))?;
         if fin.exists() {

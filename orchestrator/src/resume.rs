@@ -19,10 +19,20 @@ pub struct CheckpointMeta {
     pub step: u64,
     /// Simulated time after those steps (s).
     pub time: f64,
-    /// The run's time step (s); a resumed run keeps it.
+    /// The run's time step, the coupling window (s); a resumed run keeps it.
     pub dt: f64,
     /// "serial" or "parallel".
     pub scheme: String,
+    /// Sub-steps of the DEM and the FEM per window (1 without sub-cycling, and in checkpoints
+    /// written before sub-cycling existed); a resumed run keeps them.
+    #[serde(default = "one")]
+    pub dem_substeps: u32,
+    #[serde(default = "one")]
+    pub fem_substeps: u32,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// `run.toml` at the top of a run folder.
@@ -40,6 +50,8 @@ pub struct Resume {
     pub step: u64,
     pub time: f64,
     pub dt: f64,
+    /// Sub-steps per window, by [`protocol::Role::index`].
+    pub substeps: [u32; 2],
     /// The checkpoint folder the participants restore from.
     pub dir: PathBuf,
 }
@@ -90,18 +102,26 @@ pub fn latest(run_dir: &Path) -> Result<Resume, String> {
             meta.version
         ));
     }
-    if meta.step != n || meta.dt.is_nan() || meta.dt <= 0.0 {
+    if meta.step != n
+        || meta.dt.is_nan()
+        || meta.dt <= 0.0
+        || meta.dem_substeps == 0
+        || meta.fem_substeps == 0
+    {
         return Err(format!(
-            "{}: inconsistent checkpoint metadata (step {}, dt {})",
+            "{}: inconsistent checkpoint metadata (step {}, dt {}, sub-steps {} and {})",
             path.display(),
             meta.step,
-            meta.dt
+            meta.dt,
+            meta.dem_substeps,
+            meta.fem_substeps
         ));
     }
     Ok(Resume {
         step: meta.step,
         time: meta.time,
         dt: meta.dt,
+        substeps: [meta.dem_substeps, meta.fem_substeps],
         dir,
     })
 }
@@ -148,6 +168,8 @@ mod tests {
                 time: step as f64 * 1e-3,
                 dt: 1e-3,
                 scheme: "serial".into(),
+                dem_substeps: 1,
+                fem_substeps: 4,
             };
             write_meta(&ck.join(name), &meta).unwrap();
         }
@@ -156,6 +178,7 @@ mod tests {
             (r.step, r.dir.file_name().unwrap().to_str().unwrap()),
             (10, "step-10")
         );
+        assert_eq!(r.substeps, [1, 4]);
         let old = "format = \"cosim-checkpoint\"\nversion = 99\nstep = 10\ntime = 0.01\ndt = 0.001\nscheme = \"serial\"\n";
         std::fs::write(ck.join("step-10").join("run.toml"), old).unwrap();
         let e = latest(d.path()).unwrap_err();

@@ -23,9 +23,8 @@ struct File {
     simulation: Simulation,
     dem: ParticipantTable,
     fem: ParticipantTable,
-    /// Coupling settings; read by the participants (e.g. interface selection, prism thickness).
-    #[allow(dead_code)]
-    coupling: Option<toml::Table>,
+    /// `[coupling]`: the coupling window and the participants' sub-steps.
+    coupling: Option<Coupling>,
     /// `[[plot]]`: PNG plots of monitor columns written into the run folder.
     #[serde(default)]
     plot: Vec<Spanned<crate::reports::plots::PlotSpec>>,
@@ -72,6 +71,28 @@ struct Simulation {
     pin_threads: Option<bool>,
 }
 
+/// `[coupling]`: sub-cycling (PROTOCOL.md §4, "Coupling windows").
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Coupling {
+    /// Length of a coupling window (s), or "auto": `dt_safety` x the larger critical step.
+    window: Option<Spanned<toml::Value>>,
+    /// Sub-steps of the DEM per window (a positive integer), or "auto" (the default): the fewest
+    /// whose length is within `dt_safety` x the DEM's critical step.
+    dem_substeps: Option<Spanned<toml::Value>>,
+    /// The same for the FEM.
+    fem_substeps: Option<Spanned<toml::Value>>,
+}
+
+/// The coupling window a scenario asks for; `None` fields are automatic.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowSpec {
+    /// Window length (s); `None`: `dt_safety` x the larger critical step.
+    pub length: Option<f64>,
+    /// Sub-steps per window by [`protocol::Role::index`]; `None`: the fewest that are stable.
+    pub substeps: [Option<u32>; 2],
+}
+
 /// `[dem]` / `[fem]`: the orchestrator reads `command`; everything else is the participant's.
 #[derive(Debug, Deserialize)]
 struct ParticipantTable {
@@ -98,6 +119,8 @@ pub struct Scenario {
     pub length: Length,
     pub dt: Option<f64>,
     pub dt_safety: f64,
+    /// `[coupling]`'s window and sub-steps; `None`: one step of dt for both, no sub-cycling.
+    pub window: Option<WindowSpec>,
     pub scheme: protocol::Scheme,
     pub step_timeout: f64,
     pub setup_timeout: f64,
@@ -247,11 +270,64 @@ impl Scenario {
                 .check_values()
                 .map_err(|m| err(at(c.span()), m))?;
         }
+        let window = match &file.coupling {
+            None => None,
+            Some(c) => {
+                let length = match &c.window {
+                    None => None,
+                    Some(v) => match v.get_ref() {
+                        toml::Value::String(a) if a == "auto" => None,
+                        toml::Value::Float(x) if x.is_finite() && *x > 0.0 => Some(*x),
+                        other => {
+                            return Err(err(
+                                at(v.span()),
+                                format!(
+                                    "coupling.window must be a positive number of seconds or \"auto\", got {other}"
+                                ),
+                            ));
+                        }
+                    },
+                };
+                if let (Some(_), Some(d)) = (length, &sim.dt) {
+                    return Err(err(
+                        at(d.span()),
+                        "give either simulation.dt or coupling.window, not both (the window is the coupled step)".into(),
+                    ));
+                }
+                let substeps = |v: &Option<Spanned<toml::Value>>,
+                                key: &str|
+                 -> Result<Option<u32>, ScenarioError> {
+                    match v {
+                        None => Ok(None),
+                        Some(v) => match v.get_ref() {
+                            toml::Value::String(a) if a == "auto" => Ok(None),
+                            toml::Value::Integer(k) if (1..=u32::MAX as i64).contains(k) => {
+                                Ok(Some(*k as u32))
+                            }
+                            other => Err(err(
+                                at(v.span()),
+                                format!(
+                                    "coupling.{key} must be a positive integer or \"auto\", got {other}"
+                                ),
+                            )),
+                        },
+                    }
+                };
+                Some(WindowSpec {
+                    length,
+                    substeps: [
+                        substeps(&c.dem_substeps, "dem_substeps")?,
+                        substeps(&c.fem_substeps, "fem_substeps")?,
+                    ],
+                })
+            }
+        };
         Ok(Scenario {
             path: path.to_path_buf(),
             length,
             dt,
             dt_safety,
+            window,
             scheme,
             step_timeout: positive(&sim.step_timeout, "step_timeout", 60.0)?,
             setup_timeout: positive(&sim.setup_timeout, "setup_timeout", 600.0)?,

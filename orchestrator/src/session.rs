@@ -208,16 +208,32 @@ fn drive(
     handshake::hello(coord, procs, setup_timeout)?;
     let ready = handshake::setup(sc, opts.resume.as_ref(), coord, procs, setup_timeout)?;
 
-    let dt = timestep::choose_dt(sc, opts.resume.as_ref().map(|r| r.dt), ready.critical)?;
+    let resumed = opts.resume.as_ref().map(|r| timestep::Window {
+        length: r.dt,
+        substeps: r.substeps,
+    });
+    let window = timestep::choose_window(sc, resumed, ready.critical)?;
+    let dt = window.length;
     let steps = timestep::step_count(sc.length, dt);
     let wasteful = timestep::check_length(sc, dt, steps, ready.critical)?;
-    tracing::info!(dt, steps, scheme = ?sc.scheme, "running");
+    if window.sub_cycles() {
+        tracing::info!(
+            window = dt,
+            steps,
+            dem_substeps = window.substeps[Role::Dem.index()],
+            fem_substeps = window.substeps[Role::Fem.index()],
+            scheme = ?sc.scheme,
+            "running with coupling windows"
+        );
+    } else {
+        tracing::info!(dt, steps, scheme = ?sc.scheme, "running");
+    }
     let (mut monitors, bar) = open_outputs(sc, opts, &ready, steps)?;
 
     let start = Instant::now();
     let mut plan = CheckpointPlan {
         out: &opts.out,
-        dt,
+        window,
         scheme: sc.scheme,
         timeout: step_timeout,
         every: sc.checkpoint_interval,
@@ -231,6 +247,7 @@ fn drive(
     let schedule = Schedule {
         scheme: sc.scheme,
         dt,
+        substeps: window.substeps,
         range: first..steps,
         output_interval: sc.output_interval,
         timeout: step_timeout,
@@ -246,6 +263,7 @@ fn drive(
     Ok(Totals {
         steps: done,
         dt,
+        substeps: window.substeps,
         wall: start.elapsed(),
         interrupted,
     })

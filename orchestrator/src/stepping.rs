@@ -125,8 +125,10 @@ pub(crate) fn expect(
 /// What the step loop runs: steps `range` of a run of `range.end` steps.
 pub(crate) struct Schedule {
     pub scheme: Scheme,
-    /// The time step (s).
+    /// The time step, the coupling window (s).
     pub dt: f64,
+    /// Each participant's sub-steps per window, by [`Role::index`].
+    pub substeps: [u32; 2],
     pub range: Range<u64>,
     /// Steps between output files (0: only the last step's).
     pub output_interval: u64,
@@ -251,6 +253,8 @@ fn step(
     let step = s.command(n);
     let phase = format!("at step {n}");
     let send = |coord: &Coordinator, role: Role| {
+        let mut step = step;
+        step.substeps = s.substeps[role.index()];
         coord.send(role, step).map_err(|e| {
             RunError::new(
                 Exit::Internal,

@@ -17,18 +17,7 @@ pub(crate) fn choose_dt(
     resumed: Option<f64>,
     critical: [f64; 2],
 ) -> Result<f64, RunError> {
-    // A participant's nonsense is named even when the other's step is smaller.
-    for role in Role::ALL {
-        let c = critical[role.index()];
-        if c.is_nan() || c <= 0.0 {
-            return Err(RunError::new(
-                Exit::Protocol,
-                format!(
-                    "{role} participant reported a critical time step of {c}, which is not positive"
-                ),
-            ));
-        }
-    }
+    choose_dt_checks(critical)?;
     let (limit, who) = if critical[0] <= critical[1] {
         (critical[0], Role::Dem)
     } else {
@@ -48,6 +37,113 @@ pub(crate) fn choose_dt(
         ),
         other => RunError::new(Exit::BadScenario, format!("{path}: simulation.dt: {other}")),
     })
+}
+
+/// The coupled step: a window of `length` seconds, in which each participant takes
+/// `substeps[role.index()]` equal steps (PROTOCOL.md §4, "Coupling windows").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Window {
+    pub length: f64,
+    pub substeps: [u32; 2],
+}
+
+impl Window {
+    /// Whether either participant sub-cycles.
+    pub(crate) fn sub_cycles(&self) -> bool {
+        self.substeps != [1, 1]
+    }
+}
+
+/// The run's coupling window. Without `[coupling]`: one step of [`choose_dt`] for both. With
+/// it: the window's length is `coupling.window`, else `simulation.dt`, else `dt_safety` x the
+/// larger critical step; each participant takes its `coupling.<role>_substeps` (refused when its
+/// sub-step exceeds its critical step), else the fewest equal sub-steps within `dt_safety` x its
+/// critical step. A resumed run keeps the window it was checkpointed with (`resumed`).
+pub(crate) fn choose_window(
+    sc: &Scenario,
+    resumed: Option<Window>,
+    critical: [f64; 2],
+) -> Result<Window, RunError> {
+    let Some(spec) = sc.window else {
+        let dt = choose_dt(sc, resumed.map(|w| w.length), critical)?;
+        return Ok(Window {
+            length: dt,
+            substeps: resumed.map_or([1, 1], |w| w.substeps),
+        });
+    };
+    // The participants' nonsense first, as choose_dt does.
+    choose_dt_checks(critical)?;
+    let path = sc.path.display();
+    if let Some(w) = resumed {
+        return Ok(w);
+    }
+    let length = match spec.length.or(sc.dt) {
+        Some(l) => l,
+        None => {
+            let larger = critical
+                .iter()
+                .copied()
+                .filter(|c| c.is_finite())
+                .fold(f64::NEG_INFINITY, f64::max);
+            if larger == f64::NEG_INFINITY {
+                return Err(RunError::new(
+                    Exit::BadScenario,
+                    format!("{path}: no participant limits the time step; set coupling.window"),
+                ));
+            }
+            sc.dt_safety * larger
+        }
+    };
+    let mut substeps = [1; 2];
+    for role in Role::ALL {
+        let i = role.index();
+        let c = critical[i];
+        let key = format!("coupling.{role}_substeps");
+        substeps[i] = match spec.substeps[i] {
+            Some(k) => {
+                let h = length / k as f64;
+                if h > c {
+                    return Err(RunError::new(
+                        Exit::BadScenario,
+                        format!(
+                            "{path}: {key} = {k} gives {role} steps of {h:e} s in a window of {length:e} s, above the {role} participant's critical time step {c:e} s"
+                        ),
+                    ));
+                }
+                k
+            }
+            None if c.is_finite() => {
+                let k = timestep::steps_in(length, sc.dt_safety * c);
+                u32::try_from(k).map_err(|_| {
+                    RunError::new(
+                        Exit::BadScenario,
+                        format!(
+                            "{path}: a window of {length:e} s needs {k} {role} steps of at most {:e} s; choose a shorter coupling.window",
+                            sc.dt_safety * c
+                        ),
+                    )
+                })?
+            }
+            None => 1,
+        };
+    }
+    Ok(Window { length, substeps })
+}
+
+/// A participant's nonsense is named even when the other's step is smaller.
+fn choose_dt_checks(critical: [f64; 2]) -> Result<(), RunError> {
+    for role in Role::ALL {
+        let c = critical[role.index()];
+        if c.is_nan() || c <= 0.0 {
+            return Err(RunError::new(
+                Exit::Protocol,
+                format!(
+                    "{role} participant reported a critical time step of {c}, which is not positive"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The number of coupled steps of step `dt` (s): the scenario's count, or

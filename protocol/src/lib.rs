@@ -34,7 +34,7 @@ pub use names::RunId;
 pub use wire::*;
 
 /// Version of the protocol this crate implements; announced in Hello and Setup, checked at setup.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// The two solver roles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

@@ -45,6 +45,30 @@ pub fn dem_kinematics_step(step: u64) -> u64 {
     step
 }
 
+/// Sub-step `i` of the `substeps` equal sub-steps of the window [`time`, `time` + `window`]
+/// (PROTOCOL.md §4, "Coupling windows"): its start (s) and length (s). One sub-step is the
+/// window itself, exactly.
+pub fn substep(time: f64, window: f64, substeps: u32, i: u32) -> (f64, f64) {
+    let h = window / substeps as f64;
+    (time + i as f64 * h, h)
+}
+
+/// Where the DEM places an FEM interface node `elapsed` seconds into a window: it moves on a
+/// straight line from the position it received at the window's start, at the velocity it
+/// received, `[x + v·elapsed, v]`. At the window's start (`elapsed` = 0) that is the received
+/// state, exactly.
+pub fn surface_at(received: &[[f64; 3]; 2], elapsed: f64) -> [[f64; 3]; 2] {
+    let [x, v] = received;
+    [
+        [
+            x[0] + v[0] * elapsed,
+            x[1] + v[1] * elapsed,
+            x[2] + v[2] * elapsed,
+        ],
+        *v,
+    ]
+}
+
 /// Whether the orchestrator grants a step to the DEM and the FEM one after the other (serial:
 /// DEM first, its Done before the FEM's Step), or to both at once (parallel).
 pub fn grants_in_turn(scheme: Scheme) -> bool {
@@ -79,6 +103,22 @@ mod tests {
         // A checkpoint right at a resumed run's first step: the restored load is already held.
         assert_eq!(fem_forces_at_checkpoint(Scheme::Parallel, 5, 5), None);
         assert_eq!(fem_forces_at_checkpoint(Scheme::Serial, 7, 0), None);
+    }
+
+    #[test]
+    fn one_substep_is_the_window_and_substeps_tile_it() {
+        assert_eq!(substep(0.25, 1e-5, 1, 0), (0.25, 1e-5));
+        let (t0, h) = substep(1.0, 4e-5, 4, 0);
+        assert_eq!((t0, h), (1.0, 1e-5));
+        let (t3, _) = substep(1.0, 4e-5, 4, 3);
+        assert!((t3 - 1.00003).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_surface_moves_on_a_line_and_starts_where_it_was_received() {
+        let k = [[1.0, 2.0, 3.0], [0.5, -1.0, 0.0]];
+        assert_eq!(surface_at(&k, 0.0), k);
+        assert_eq!(surface_at(&k, 2.0), [[2.0, 0.0, 3.0], [0.5, -1.0, 0.0]]);
     }
 
     #[test]

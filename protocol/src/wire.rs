@@ -162,7 +162,7 @@ pub struct Command {
     pub step: u64,
     /// Step: t_n (s). Setup: time of the first step.
     pub time: f64,
-    /// Step: the time step (s). Setup: 0.
+    /// Step: the length of the coupling window [t_n, t_n + dt] (s). Setup: 0.
     pub dt: f64,
     /// Setup: a [`Scheme`] code.
     pub scheme: u32,
@@ -170,7 +170,9 @@ pub struct Command {
     pub flags: u32,
     /// Number of valid bytes in `path`.
     pub path_len: u32,
-    pub reserved: u32,
+    /// Step: the number of equal sub-steps (at least 1) this participant takes in the window
+    /// (protocol version 2; PROTOCOL.md §4, "Coupling windows"). Other commands: 0.
+    pub substeps: u32,
     /// Checkpoint: folder to write into. Setup: checkpoint folder to restore from, or empty.
     pub path: [u8; PATH_CAPACITY],
 }
@@ -187,7 +189,7 @@ impl Default for Command {
             scheme: 0,
             flags: 0,
             path_len: 0,
-            reserved: 0,
+            substeps: 0,
             path: [0; PATH_CAPACITY],
         }
     }

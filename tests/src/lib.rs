@@ -142,6 +142,7 @@ pub mod session {
             c.step = self.step;
             c.time = self.step as f64 * dt;
             c.dt = dt;
+            c.substeps = 1;
             let groups: &[&[Role]] = match self.scheme {
                 Scheme::Serial => &[&[Role::Dem], &[Role::Fem]],
                 Scheme::Parallel => &[&Role::ALL],

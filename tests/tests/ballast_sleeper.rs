@@ -40,6 +40,55 @@ fn window_mean(time: &[f64], v: &[f64], a: f64, b: f64) -> f64 {
 ///   history is NaN or infinite.
 #[test]
 fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
+    let r = run_quick("bsq", "");
+    check_settles_balances_and_stays_in_the_box(&r);
+    let cycles = r.read("cycles.csv");
+    assert_eq!(cycles.lines().count(), 3, "cycles.csv:\n{cycles}");
+    for row in &r.csv("cycles.csv").rows {
+        assert!(row.iter().all(|v| v.is_finite()), "cycles.csv: {row:?}");
+    }
+    for row in &r.csv("fem/fem_history.csv").rows {
+        assert!(
+            row.iter().all(|v| v.is_finite()),
+            "fem_history.csv: {row:?}"
+        );
+    }
+    assert!(r.read("summary.txt").contains("cycles_completed = 2"));
+    for png in ["settlement.png", "reaction-vs-load.png"] {
+        assert!(r.out.join(png).exists(), "{png} missing");
+    }
+    for pvd in ["dem/stones.pvd", "dem/contacts.pvd", "fem/fem.pvd"] {
+        assert!(r.read(pvd).contains("<DataSet"), "{pvd} lists no frames");
+    }
+    // The scenario places the threads (pin_threads = true): all three processes say so, and each
+    // participant logs where its step time went.
+    for log in ["logs/orchestrator.log", "logs/dem.log", "logs/fem.log"] {
+        assert!(r.read(log).contains("threads placed"), "{log}");
+    }
+    for log in ["logs/dem.log", "logs/fem.log"] {
+        assert!(r.read(log).contains("mean wall time per step"), "{log}");
+    }
+    r.assert_clean();
+}
+
+/// The same physical facts with coupling windows (`[coupling] window = "auto"`): the window is
+/// the DEM's step and the FEM sub-cycles within it (4 steps here), receiving the mean of the
+/// DEM's forces. The quasi-static balance of the final hold must hold as without sub-cycling
+/// (the issue's 5 %): a window averages the force over 20 µs, far shorter than the hold.
+#[test]
+fn quick_ballast_sleeper_with_coupling_windows_settles_and_balances() {
+    let r = run_quick("bsq-win", "\n[coupling]\nwindow = \"auto\"\n");
+    let summary = r.read("summary.txt");
+    assert!(
+        summary.contains("dem_substeps = 1\nfem_substeps = "),
+        "the FEM should sub-cycle: {summary}"
+    );
+    check_settles_balances_and_stays_in_the_box(&r);
+    r.assert_clean();
+}
+
+/// The shipped quick scenario with `extra` appended, run to its end.
+fn run_quick(tag: &str, extra: &str) -> Run {
     let text = shipped_scenario("ballast-sleeper-quick.toml");
     for fact in [
         "max = [0.15, 0.15, 0.2]",
@@ -50,8 +99,13 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
     ] {
         assert!(text.contains(fact), "the quick scenario changed: {fact}");
     }
-    let r = start_with_files("bsq", &text, &[]).wait(Duration::from_secs(900));
+    let r = start_with_files(tag, &format!("{text}{extra}"), &[]).wait(Duration::from_secs(900));
     r.assert_code(0);
+    r
+}
+
+/// Settlement downward, the final hold's balance and no stone leaving the box (see above).
+fn check_settles_balances_and_stays_in_the_box(r: &Run) {
     let csv = r.csv("monitors.csv");
     assert_monitors_finite(&csv);
     let time = csv_column(&csv, "time");
@@ -80,38 +134,11 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
     );
     let reaction = window_mean(&time, &fz, a, b);
     let expected = window_mean(&time, &load, a, b) + WEIGHT;
+    println!("[{a}, {b}] s: reaction {reaction:.1} N, load + weight {expected:.1} N");
     assert!(
         ((reaction - expected) / expected).abs() < 0.05,
         "[{a}, {b}] s: reaction {reaction:.1} N, load + weight {expected:.1} N"
     );
-
-    let cycles = r.read("cycles.csv");
-    assert_eq!(cycles.lines().count(), 3, "cycles.csv:\n{cycles}");
-    for row in &r.csv("cycles.csv").rows {
-        assert!(row.iter().all(|v| v.is_finite()), "cycles.csv: {row:?}");
-    }
-    for row in &r.csv("fem/fem_history.csv").rows {
-        assert!(
-            row.iter().all(|v| v.is_finite()),
-            "fem_history.csv: {row:?}"
-        );
-    }
-    assert!(r.read("summary.txt").contains("cycles_completed = 2"));
-    for png in ["settlement.png", "reaction-vs-load.png"] {
-        assert!(r.out.join(png).exists(), "{png} missing");
-    }
-    for pvd in ["dem/stones.pvd", "dem/contacts.pvd", "fem/fem.pvd"] {
-        assert!(r.read(pvd).contains("<DataSet"), "{pvd} lists no frames");
-    }
-    // The scenario places the threads (pin_threads = true): all three processes say so, and each
-    // participant logs where its step time went.
-    for log in ["logs/orchestrator.log", "logs/dem.log", "logs/fem.log"] {
-        assert!(r.read(log).contains("threads placed"), "{log}");
-    }
-    for log in ["logs/dem.log", "logs/fem.log"] {
-        assert!(r.read(log).contains("mean wall time per step"), "{log}");
-    }
-    r.assert_clean();
 }
 
 /// Issue 7: a quick ballast–sleeper run whose DEM is killed (-9) mid-run, resumed from its latest

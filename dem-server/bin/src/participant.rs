@@ -2,7 +2,7 @@
 //! [`DemSolver`] / [`DemRunning`]. The protocol loop itself lives in the `protocol` crate.
 //!
 //! Outputs go to the participant's `--out` folder: `stones.pvd`, `contacts.pvd` and their VTU
-//! frames on the steps the orchestrator flags, `monitors.csv` every step. A checkpoint is
+//! frames on the steps the orchestrator flags, `monitors.csv` at the end of every coupling window. A checkpoint is
 //! `dem.ckpt` in the folder the orchestrator names (the whole scene: stones, contacts with their
 //! shear histories, FEM particles, broad phase).
 
@@ -23,7 +23,7 @@ use protocol::participant::driver::{
 pub const CHECKPOINT_FILE: &str = "dem.ckpt";
 
 /// The monitors each Done carries, in this order.
-const MONITORS: [&str; 7] = [
+const MONITORS: [&str; 10] = [
     "fem_fx",
     "fem_fy",
     "fem_fz",
@@ -31,6 +31,9 @@ const MONITORS: [&str; 7] = [
     "kinetic",
     "max_speed",
     "outside",
+    "momentum_x",
+    "momentum_y",
+    "momentum_z",
 ];
 
 /// The DEM participant before Setup: where its configuration is and where its outputs go.
@@ -43,8 +46,10 @@ pub struct DemParticipant {
 pub struct RunningDem {
     scene: Scene,
     writer: OutputWriter,
-    /// Monitors of the last step (computed once per step: they walk every body).
+    /// Monitors of the last window (computed once per step: they walk every body).
     last: Monitors,
+    /// Sum of the force on the FEM over the current window's sub-steps (N).
+    window_force: [f64; 3],
 }
 
 /// Setup errors: bad or missing input (keys, stone files, degenerate stones) is a configuration
@@ -150,6 +155,7 @@ impl DemSolver for DemParticipant {
                 scene,
                 writer,
                 last,
+                window_force: [0.0; 3],
             },
         ))
     }
@@ -171,6 +177,23 @@ impl DemRunning for RunningDem {
                     s.step, s.dt, m.kinetic_energy, m.fem_force
                 ),
             ));
+        }
+        // A window's monitors and output row are those of its end; with sub-steps, the force on
+        // the FEM is the mean over them, the force the FEM receives (protocol::scheme).
+        let mut m = m;
+        if s.substeps > 1 {
+            if s.substep == 0 {
+                self.window_force = [0.0; 3];
+            }
+            for (sum, f) in self.window_force.iter_mut().zip(m.fem_force.iter()) {
+                *sum += f;
+            }
+            if !s.ends_window() {
+                return Ok(());
+            }
+            for (f, sum) in m.fem_force.iter_mut().zip(self.window_force) {
+                *f = sum / s.substeps as f64;
+            }
         }
         self.last = m;
         let r = if s.output {
@@ -199,6 +222,9 @@ impl Running for RunningDem {
             m.kinetic_energy,
             m.max_speed,
             m.outside as f64,
+            m.momentum.x,
+            m.momentum.y,
+            m.momentum.z,
         ]
     }
 

@@ -34,6 +34,11 @@ pub struct RunningFem {
     nodes: Vec<u32>,
     /// The nodes of each displacement monitor's set (None: no such set, the monitor is NaN).
     monitor_nodes: Vec<Option<Vec<u32>>>,
+    /// Sub-steps per window of the run (known from its first Step; 1 until then).
+    substeps: u32,
+    /// The checkpoint file restored from, until the first window checked that it holds the
+    /// step the run resumes at.
+    restored: Option<std::path::PathBuf>,
 }
 
 /// Setup errors: bad or missing input (an unreadable or malformed mesh, inverted elements, bad
@@ -88,17 +93,6 @@ impl FemSolver for FemParticipant {
             model.restore_state(&bytes).map_err(|e| {
                 SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
             })?;
-            if model.steps() != info.first_step {
-                return Err(SolverError::new(
-                    FailCode::Setup,
-                    format!(
-                        "{} holds step {}, the orchestrator resumes at step {}",
-                        path.display(),
-                        model.steps(),
-                        info.first_step
-                    ),
-                ));
-            }
         }
         let resume = info.restore_from.is_some();
         let mut writer =
@@ -130,6 +124,8 @@ impl FemSolver for FemParticipant {
             writer,
             nodes: iface.nodes,
             monitor_nodes,
+            substeps: 1,
+            restored: info.restore_from.as_ref().map(|d| d.join(CHECKPOINT_FILE)),
         };
         Ok((setup, running))
     }
@@ -141,6 +137,31 @@ impl FemRunning for RunningFem {
     }
 
     fn step(&mut self, s: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError> {
+        // The model counts its own steps: window n starts after n·k of them (the sub-steps per
+        // window are known only from the Steps, so a restored state is checked here).
+        if s.substep == 0 {
+            self.substeps = s.substeps;
+            let expected = s.step * s.substeps as u64;
+            if self.model.steps() != expected {
+                let what = match self.restored.take() {
+                    Some(path) => format!(
+                        "{} holds step {}, the orchestrator resumes at step {} ({} sub-steps each: step {expected} of the FEM)",
+                        path.display(),
+                        self.model.steps(),
+                        s.step,
+                        s.substeps
+                    ),
+                    None => format!(
+                        "window {} of {} sub-steps should start at FEM step {expected}, the FEM is at step {}",
+                        s.step,
+                        s.substeps,
+                        self.model.steps()
+                    ),
+                };
+                return Err(SolverError::new(FailCode::Protocol, what));
+            }
+            self.restored = None;
+        }
         if let Some(f) = forces {
             self.hold_forces(f)?;
         }
@@ -185,11 +206,13 @@ impl Running for RunningFem {
     }
 
     fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
-        if self.model.steps() != step {
+        let expected = step * self.substeps as u64;
+        if self.model.steps() != expected {
             return Err(SolverError::new(
                 FailCode::Protocol,
                 format!(
-                    "checkpoint of step {step} requested, the FEM is at step {}",
+                    "checkpoint of step {step} requested ({} sub-steps each: step {expected} of the FEM), the FEM is at step {}",
+                    self.substeps,
                     self.model.steps()
                 ),
             ));

@@ -14,8 +14,10 @@ pub const FILE: &str = "summary.txt";
 pub struct Totals {
     /// Completed steps (counted from 0, also for a resumed run).
     pub steps: u64,
-    /// The time step (s).
+    /// The time step, the coupling window (s).
     pub dt: f64,
+    /// Sub-steps of the DEM and the FEM per window (`[1, 1]` without sub-cycling).
+    pub substeps: [u32; 2],
     /// Wall-clock time of the step loop and the stop.
     pub wall: Duration,
     /// Whether a Ctrl-C or SIGTERM ended the steps early.
@@ -40,6 +42,12 @@ pub fn text(t: &Totals, report: &[String]) -> String {
         t.steps as f64 / t.wall.as_secs_f64().max(1e-9),
         t.interrupted,
     );
+    if t.substeps != [1, 1] {
+        text.push_str(&format!(
+            "dem_substeps = {}\nfem_substeps = {}\n",
+            t.substeps[0], t.substeps[1]
+        ));
+    }
     for l in report {
         text.push_str(l);
         text.push('\n');
@@ -62,6 +70,7 @@ mod tests {
         let t = Totals {
             steps: 40,
             dt: 1e-3,
+            substeps: [1, 1],
             wall: Duration::from_millis(2500),
             interrupted: false,
         };

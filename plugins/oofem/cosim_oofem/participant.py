@@ -138,7 +138,8 @@ class FemParticipant:
                               n_names=len(self.monitors.names))
 
     def do_step(self, c):
-        """One coupled step n: forces, one OOFEM step, kinematics tagged n+1, Done{n}."""
+        """One coupling window n: forces, ``c.substeps`` OOFEM steps of dt / substeps under those
+        forces (PROTOCOL.md §4, "Coupling windows"), kinematics tagged n+1, Done{n}."""
         from .solver import OofemSolver, SolverError  # noqa: PLC0415
 
         n = c.step
@@ -149,22 +150,28 @@ class FemParticipant:
             raise FailureReport(FailCode.PROTOCOL, f"protocol violation: Step {n} arrived, expected Step {self.next_step}")
         if not (math.isfinite(c.dt) and c.dt > 0.0):
             raise FailureReport(FailCode.PROTOCOL, f"protocol violation: Step {n} has dt = {c.dt}")
-        if c.dt != self.solver.dt:
+        if c.substeps < 1:
+            raise FailureReport(FailCode.PROTOCOL, f"protocol violation: Step {n} has {c.substeps} sub-steps (at least 1)")
+        k = c.substeps
+        h = c.dt / k
+        if h != self.solver.dt:
             if self.steps_done > 0:
                 raise FailureReport(FailCode.UNSUPPORTED,
-                                    f"the time step changed from {self.solver.dt!r} s to {c.dt!r} s at step {n}; "
+                                    f"the time step changed from {self.solver.dt!r} s to {h!r} s at step {n}; "
                                     f"OOFEM's explicit step is fixed once the run has started")
             try:
-                self.solver = OofemSolver(self.model, c.dt, self.out)
+                self.solver = OofemSolver(self.model, h, self.out)
             except SolverError as e:
                 raise FailureReport(FailCode.SETUP, str(e)) from e
-        if abs(self.solver.oofem_dt - c.dt) > 1e-12 * c.dt:
+        if abs(self.solver.oofem_dt - h) > 1e-12 * h:
             raise FailureReport(FailCode.SOLVER,
-                                f"OOFEM chose the time step {self.solver.oofem_dt!r} s instead of {c.dt!r} s")
+                                f"OOFEM chose the time step {self.solver.oofem_dt!r} s instead of {h!r} s")
         source = wire.fem_forces_step(self.scheme, n, self.first_step)
         forces = None if source is None else self.ports.receive_forces(source)
         try:
-            self.solver.advance(forces, n, c.time)
+            # The window's forces (the DEM's mean over its sub-steps) act through every sub-step.
+            for i in range(k):
+                self.solver.advance(forces, n, c.time + i * h)
         except SolverError as e:
             raise FailureReport(FailCode.SOLVER, str(e)) from e
         u, v = self.solver.interface_state()

@@ -9,7 +9,7 @@ Units: forces in N, positions in m, velocities in m/s, times in s; global frame.
 
 import ctypes
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MESSAGE_CAPACITY = 1024
 PATH_CAPACITY = 512
 NAME_CAPACITY = 64
@@ -115,7 +115,7 @@ class Command(ctypes.Structure):
         ("scheme", ctypes.c_uint32),
         ("flags", ctypes.c_uint32),
         ("path_len", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
+        ("substeps", ctypes.c_uint32),  # Step: equal sub-steps of the window [time, time + dt]
         ("path", ctypes.c_uint8 * PATH_CAPACITY),
     ]
 

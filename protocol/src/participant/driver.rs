@@ -27,17 +27,56 @@ pub struct SetupInfo {
     pub restore_from: Option<PathBuf>,
 }
 
-/// One Step command.
+/// One step a solver takes: a sub-step of the coupling window of a Step command (the whole
+/// window when it has one sub-step, as by default).
 #[derive(Debug, Clone, Copy)]
 pub struct StepInfo {
-    /// n: the step advances from t_n to t_{n+1}.
+    /// n: the window advances from t_n to t_{n+1}.
     pub step: u64,
-    /// t_n (s).
+    /// Start of this (sub-)step (s): t_n for the first.
     pub time: f64,
-    /// t_{n+1} - t_n (s).
+    /// Length of this (sub-)step (s): the window's length over `substeps`.
     pub dt: f64,
-    /// Write output files for the state after this step.
+    /// Write output files for the state after this step (only ever on the window's last
+    /// sub-step).
     pub output: bool,
+    /// Which sub-step of the window this is, from 0.
+    pub substep: u32,
+    /// How many equal sub-steps the window has (1 without sub-cycling).
+    pub substeps: u32,
+}
+
+impl StepInfo {
+    /// Whether this step ends the window (its last sub-step): the state after it is the one
+    /// the window's Done, monitors and outputs report.
+    pub fn ends_window(&self) -> bool {
+        self.substep + 1 >= self.substeps
+    }
+}
+
+/// A Step command's window, split into the sub-steps the solver takes.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    step: u64,
+    time: f64,
+    length: f64,
+    output: bool,
+    substeps: u32,
+}
+
+impl Window {
+    /// Sub-step `i` (by [`scheme::substep`]).
+    fn substep(&self, i: u32) -> StepInfo {
+        let (time, dt) = scheme::substep(self.time, self.length, self.substeps, i);
+        StepInfo {
+            step: self.step,
+            time,
+            dt,
+            output: self.output && i + 1 == self.substeps,
+            substep: i,
+            substeps: self.substeps,
+        }
+    }
 }
 
 /// A solver-side failure, reported to the orchestrator as `Failed{code, message}`.
@@ -150,8 +189,9 @@ pub trait FemRunning: Running {
     /// entry per interface node, global frame. Writes straight into shared memory: every entry
     /// must be written.
     fn kinematics(&self, out: &mut [[[f64; 3]; 2]]);
-    /// Advances from t_n to t_{n+1}. `forces` (N, on each interface node, global frame) replaces
-    /// the held coupling load; `None` (first step of a parallel run) keeps the held one.
+    /// Advances one (sub-)step. `forces` (N, on each interface node, global frame) replaces
+    /// the held coupling load; `None` (a window's later sub-steps, or the first step of a
+    /// parallel run) keeps the held one.
     fn step(&mut self, step: &StepInfo, forces: Option<&[[f64; 3]]>) -> Result<(), SolverError>;
     /// Replaces the held coupling load by `forces` without stepping: in the parallel scheme the
     /// load of the next step is taken in before a checkpoint, so that the checkpoint holds it
@@ -161,11 +201,14 @@ pub trait FemRunning: Running {
 
 /// A running DEM solver.
 pub trait DemRunning: Running {
-    /// Advances one step with the FEM particles placed at `kinematics` (`[x_n, v_n]` per
-    /// interface node, m and m/s, global frame).
+    /// Advances one (sub-)step with the FEM particles placed at `kinematics` (`[x, v]` per
+    /// interface node, m and m/s, global frame): the received x_n, v_n at a window's first
+    /// sub-step, moved on into the window by [`scheme::surface_at`] at the others. Monitors and
+    /// output rows belong to the window's last sub-step ([`StepInfo::ends_window`]).
     fn step(&mut self, step: &StepInfo, kinematics: &[[[f64; 3]; 2]]) -> Result<(), SolverError>;
-    /// Forces (N, global frame) the stones exerted on each interface node during the last step.
-    /// Writes straight into shared memory: every entry must be written.
+    /// Forces (N, global frame) the stones exerted on each interface node during the last
+    /// (sub-)step. Without sub-steps this writes straight into shared memory: every entry must
+    /// be written.
     fn forces(&self, out: &mut [[f64; 3]]) -> Result<(), SolverError>;
 }
 
@@ -208,7 +251,16 @@ pub fn run_dem<S: DemSolver>(
     let mut p = Participant::connect(run, Role::Dem)?;
     let link = DemLink::new(&p)?;
     p.hello(announce)?;
-    run_seat(&mut p, &mut DemSeat { link, solver })
+    run_seat(
+        &mut p,
+        &mut DemSeat {
+            link,
+            solver,
+            moved: Vec::new(),
+            sub_forces: Vec::new(),
+            sum: Vec::new(),
+        },
+    )
 }
 
 /// The role-specific half of the participant loop: what a role exchanges at Setup and in a step
@@ -219,13 +271,13 @@ trait Seat {
     /// The Setup exchange around the solver's setup; returns the running solver and what Ready
     /// reports (critical step, monitor names).
     fn setup(&mut self, info: &SetupInfo) -> Result<(Self::Running, f64, Vec<String>), LoopError>;
-    /// One step: take the peer's data, step the solver, publish this role's data. Returns when
-    /// the solver started and ended (for the timing).
+    /// One window: take the peer's data, step the solver through the window's sub-steps,
+    /// publish this role's data. Returns when the solver started and ended (for the timing).
     fn step(
         &mut self,
         running: &mut Self::Running,
         info: &SetupInfo,
-        s: &StepInfo,
+        w: &Window,
     ) -> Result<(Instant, Instant), LoopError>;
     /// What the role takes in before it writes a checkpoint after `step` completed steps.
     fn before_checkpoint(
@@ -264,20 +316,25 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
         &mut self,
         running: &mut S::Running,
         info: &SetupInfo,
-        s: &StepInfo,
+        w: &Window,
     ) -> Result<(Instant, Instant), LoopError> {
-        let forces = match scheme::fem_forces_step(info.scheme, s.step, info.first_step) {
+        let forces = match scheme::fem_forces_step(info.scheme, w.step, info.first_step) {
             Some(n) if self.held == Some(n) => None,
             Some(n) => Some(self.link.receive_forces(n)?),
             None => None,
         };
         let t1 = Instant::now();
-        running.step(s, forces.as_ref().map(|f| Vec3::as_arrays(f.data())))?;
+        // The window's forces (the DEM's mean over its sub-steps) act unchanged through every
+        // sub-step: the first replaces the held load, the others keep it.
+        let mut forces_now = forces.as_ref().map(|f| Vec3::as_arrays(f.data()));
+        for i in 0..w.substeps {
+            running.step(&w.substep(i), forces_now.take())?;
+        }
         let t2 = Instant::now();
         drop(forces);
         // The solver writes the kinematics straight into shared memory.
         self.link
-            .publish_kinematics(s.step + 1, s.time + s.dt, |o| {
+            .publish_kinematics(w.step + 1, w.time + w.length, |o| {
                 running.kinematics(Kinematics::as_pairs_mut(o))
             })?;
         Ok((t1, t2))
@@ -303,6 +360,11 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
 struct DemSeat<'a, S> {
     link: DemLink,
     solver: &'a mut S,
+    /// With sub-steps: the FEM surface moved into the window, the forces of one sub-step and
+    /// their sum over the window.
+    moved: Vec<[[f64; 3]; 2]>,
+    sub_forces: Vec<[f64; 3]>,
+    sum: Vec<[f64; 3]>,
 }
 
 impl<S: DemSolver> Seat for DemSeat<'_, S> {
@@ -318,22 +380,59 @@ impl<S: DemSolver> Seat for DemSeat<'_, S> {
         &mut self,
         running: &mut S::Running,
         _info: &SetupInfo,
-        s: &StepInfo,
+        w: &Window,
     ) -> Result<(Instant, Instant), LoopError> {
-        let (t1, t2) = {
-            let kin = self
-                .link
-                .receive_kinematics(scheme::dem_kinematics_step(s.step))?;
-            let t1 = Instant::now();
-            running.step(s, Kinematics::as_pairs(kin.data()))?;
-            (t1, Instant::now())
-        };
-        // The solver writes the forces straight into shared memory.
-        let mut filled = Ok(());
-        self.link.publish_forces(s.step, s.time, |o| {
-            filled = running.forces(Vec3::as_arrays_mut(o))
+        let kin = self
+            .link
+            .receive_kinematics(scheme::dem_kinematics_step(w.step))?;
+        let received = Kinematics::as_pairs(kin.data());
+        let t1 = Instant::now();
+        if w.substeps == 1 {
+            running.step(&w.substep(0), received)?;
+            let t2 = Instant::now();
+            drop(kin);
+            // The solver writes the forces straight into shared memory.
+            let mut filled = Ok(());
+            self.link.publish_forces(w.step, w.time, |o| {
+                filled = running.forces(Vec3::as_arrays_mut(o))
+            })?;
+            filled?;
+            return Ok((t1, t2));
+        }
+        // Sub-cycling: the surface moves on through the window (scheme::surface_at), and the
+        // FEM gets the mean of the sub-steps' forces, so that the impulse it receives over the
+        // window is the one the stones gave, Σ F_i·h = mean·window.
+        let n = received.len();
+        self.sub_forces.resize(n, [0.0; 3]);
+        self.sum.clear();
+        self.sum.resize(n, [0.0; 3]);
+        for i in 0..w.substeps {
+            let sub = w.substep(i);
+            if i == 0 {
+                running.step(&sub, received)?;
+            } else {
+                let elapsed = sub.time - w.time;
+                self.moved.clear();
+                self.moved
+                    .extend(received.iter().map(|k| scheme::surface_at(k, elapsed)));
+                running.step(&sub, &self.moved)?;
+            }
+            running.forces(&mut self.sub_forces)?;
+            for (s, f) in self.sum.iter_mut().zip(&self.sub_forces) {
+                for c in 0..3 {
+                    s[c] += f[c];
+                }
+            }
+        }
+        let t2 = Instant::now();
+        drop(kin);
+        let k = w.substeps as f64;
+        let sum = &self.sum;
+        self.link.publish_forces(w.step, w.time, |o| {
+            for (o, s) in Vec3::as_arrays_mut(o).iter_mut().zip(sum) {
+                *o = s.map(|x| x / k);
+            }
         })?;
-        filled?;
         Ok((t1, t2))
     }
 }
@@ -372,10 +471,10 @@ fn participant_loop<S: Seat>(
         let (command, t0) = timed_next(p, st)?;
         match command {
             Next::Setup(_) => return Err(protocol("second Setup")),
-            Next::Step(s) => {
-                st.step = s.step;
-                let (t1, t2) = seat.step(&mut running, &info, &s)?;
-                p.done(s.step, &running.monitors())?;
+            Next::Step(w) => {
+                st.step = w.step;
+                let (t1, t2) = seat.step(&mut running, &info, &w)?;
+                p.done(w.step, &running.monitors())?;
                 st.timing.add(t0, t1, t2);
             }
             Next::Checkpoint(step, dir) => {
@@ -530,19 +629,27 @@ fn setup_info(p: &Participant, c: &Command) -> Result<SetupInfo, SolverError> {
     })
 }
 
-fn step_info(c: &Command) -> StepInfo {
-    StepInfo {
+/// The window of a Step command; it must have at least one sub-step.
+fn window(c: &Command) -> Result<Window, LoopError> {
+    if c.substeps == 0 {
+        return Err(LoopError::Solver(SolverError::new(
+            FailCode::Protocol,
+            format!("Step {} has 0 sub-steps (at least 1)", c.step),
+        )));
+    }
+    Ok(Window {
         step: c.step,
         time: c.time,
-        dt: c.dt,
+        length: c.dt,
         output: c.flags & FLAG_OUTPUT != 0,
-    }
+        substeps: c.substeps,
+    })
 }
 
 /// A decoded command.
 enum Next {
     Setup(Box<Command>),
-    Step(StepInfo),
+    Step(Window),
     Checkpoint(u64, PathBuf),
     Stop,
 }
@@ -551,7 +658,7 @@ fn next(p: &mut Participant) -> Result<Next, LoopError> {
     let c = p.next_command()?;
     Ok(match CommandKind::from_u32(c.kind) {
         Some(CommandKind::Setup) => Next::Setup(Box::new(c)),
-        Some(CommandKind::Step) => Next::Step(step_info(&c)),
+        Some(CommandKind::Step) => Next::Step(window(&c)?),
         Some(CommandKind::Checkpoint) => Next::Checkpoint(c.step, PathBuf::from(c.path())),
         Some(CommandKind::Stop) => Next::Stop,
         // next_command() has already refused unknown kinds.

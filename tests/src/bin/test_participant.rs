@@ -210,6 +210,8 @@ fn dem_with_wrong_tag(run: &RunId, announce: &Announce, t: &mut Test) -> anyhow:
                     time: c.time,
                     dt: c.dt,
                     output: c.flags & FLAG_OUTPUT != 0,
+                    substep: 0,
+                    substeps: c.substeps,
                 };
                 drop(link.receive_kinematics(s.step)?);
                 let tag = if t.table.wrong_tag_at == Some(s.step) {
