@@ -105,14 +105,15 @@ fn wrong_step_tag_is_refused() {
 
 #[test]
 fn protocol_version_mismatch_is_refused() {
+    // A version-1 peer (before coupling windows) is refused, naming both versions.
     let r = run(
         "version",
-        &scenario("steps = 5\ndt = 1e-3", "announce_version = 999", ""),
+        &scenario("steps = 5\ndt = 1e-3", "announce_version = 1", ""),
     );
     r.assert_code(6);
     r.assert_message(&[
         "dem participant",
-        "speaks protocol version 999, this orchestrator speaks version 1",
+        "speaks protocol version 1, this orchestrator speaks version 2",
     ]);
     r.assert_clean();
 }

@@ -88,6 +88,46 @@ fn drop_on_block_with_oofem_matches_our_fem() {
     o.assert_clean();
 }
 
+/// The same with coupling windows of two sub-steps on each side (window 1.4e-5 s, every solver
+/// step 7e-6 s as above): the OOFEM plugin applies the window's forces through both of its
+/// sub-steps as the Rust participant loop does for our FEM, so the two runs again differ by
+/// summation order only (bound 1e-9, as above). The impulse the block received over the run then
+/// equals the momentum the stone gave up to the contact (checked in `windows.rs` for our FEM).
+#[test]
+fn drop_on_block_with_oofem_sub_cycling_matches_our_fem() {
+    let text = format!(
+        "{}\n[coupling]\nwindow = 1.4e-5\ndem_substeps = 2\nfem_substeps = 2\n",
+        shipped_scenario("drop-on-block-oofem.toml")
+            .replace(
+                "command = [\"../plugins/oofem/oofem-participant\"]",
+                "command = [\"OOFEM\"]",
+            )
+            .replace("duration = 0.15 ", "steps = 2000\n#")
+    );
+    let files = [
+        mesh(),
+        (
+            "drop-on-block-stone.json",
+            shipped_scenario("drop-on-block-stone.json"),
+        ),
+    ];
+    let (o, r) = both("dob-win", &text, &files);
+    assert!(
+        o.read("summary.txt")
+            .contains("dem_substeps = 2\nfem_substeps = 2\n")
+    );
+    let (mo, mr) = (o.csv("monitors.csv"), r.csv("monitors.csv"));
+    for col in ["dem.max_speed", "fem.fext_z", "dem.momentum_z"] {
+        let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
+        eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);
+        assert!(
+            m > 0.0 && d <= 1e-9 * m,
+            "{col}: max difference {d} against max {m}"
+        );
+    }
+    o.assert_clean();
+}
+
 /// The same block, clamped at its base, its top face pushed down by a load that ramps from zero
 /// at step 0 to 10 N per node at step 100 (the test DEM in `constant_force` mode records the
 /// kinematics it receives). Nodal displacements of OOFEM and our FEM over 400 steps agree to
