@@ -432,6 +432,39 @@ mod tests {
     }
 
     #[test]
+    fn coupling_windows_are_read_and_bad_values_name_key_and_line() {
+        let base = "[simulation]\nsteps = 10\n[dem]\n[fem]\n[coupling]\n";
+        let s = parse(&format!("{base}window = 2e-5\nfem_substeps = 4\n")).unwrap();
+        assert_eq!(
+            s.window,
+            Some(WindowSpec {
+                length: Some(2e-5),
+                substeps: [None, Some(4)]
+            })
+        );
+        let s = parse(&format!("{base}window = \"auto\"\n")).unwrap();
+        assert_eq!(s.window.unwrap().length, None);
+        assert_eq!(
+            parse("[simulation]\nsteps = 10\n[dem]\n[fem]\n")
+                .unwrap()
+                .window,
+            None
+        );
+        for (bad, key, line) in [
+            ("window = -1.0", "coupling.window", 6),
+            ("window = \"fast\"", "coupling.window", 6),
+            ("dem_substeps = 0", "coupling.dem_substeps", 6),
+            ("fem_substeps = 2.5", "coupling.fem_substeps", 6),
+        ] {
+            let e = parse(&format!("{base}{bad}\n")).unwrap_err();
+            assert_eq!(e.line, Some(line), "{bad}: {e}");
+            assert!(e.message.contains(key), "{bad}: {e}");
+        }
+        let e = parse(&format!("{base}windw = 1e-5\n")).unwrap_err();
+        assert!(e.message.contains("windw"), "{e}");
+    }
+
+    #[test]
     fn bad_values_name_key_and_line() {
         let e = parse("[simulation]\nsteps = 10\ndt = -1.0\n[dem]\n[fem]\n").unwrap_err();
         assert_eq!(e.line, Some(3));

@@ -259,6 +259,54 @@ mod tests {
         assert!(e.message.starts_with("dem participant reported"), "{e}");
     }
 
+    fn windowed(sim: &str, coupling: &str) -> Scenario {
+        let text = format!("[simulation]\n{sim}\n[dem]\n[fem]\n[coupling]\n{coupling}\n");
+        Scenario::parse(Path::new("/x/s.toml"), text).unwrap()
+    }
+
+    #[test]
+    fn automatic_window_is_the_larger_step_and_the_other_side_sub_cycles() {
+        // DEM 2e-5 s, FEM 5.2e-6 s at safety 0.9: window 1.8e-5 s, the FEM takes
+        // ceil(1.8e-5 / 4.68e-6) = 4 steps, the DEM one.
+        let sc = windowed("steps = 10", "window = \"auto\"");
+        let w = choose_window(&sc, None, [2e-5, 5.2e-6]).unwrap();
+        assert_eq!(w.length, 0.9 * 2e-5);
+        assert_eq!(w.substeps, [1, 4]);
+        assert!(w.sub_cycles());
+        // Without [coupling]: the plain dt, one step each.
+        let plain = choose_window(&scenario("steps = 10"), None, [2e-5, 5.2e-6]).unwrap();
+        assert_eq!(plain.length, 0.9 * 5.2e-6);
+        assert!(!plain.sub_cycles());
+        // A resumed run keeps its window and counts whatever the scenario says.
+        let kept = Window {
+            length: 1e-5,
+            substeps: [2, 3],
+        };
+        assert_eq!(
+            choose_window(&sc, Some(kept), [2e-5, 5.2e-6]).unwrap(),
+            kept
+        );
+    }
+
+    #[test]
+    fn given_substeps_are_kept_below_the_critical_step_and_refused_above() {
+        let sc = windowed(
+            "steps = 10",
+            "window = 2e-5\ndem_substeps = 2\nfem_substeps = 3",
+        );
+        let w = choose_window(&sc, None, [1e-5, 1e-5]).unwrap();
+        assert_eq!((w.length, w.substeps), (2e-5, [2, 3]));
+        let e = choose_window(&sc, None, [1e-5, 6e-6]).unwrap_err();
+        assert_eq!(e.exit, Exit::BadScenario);
+        assert!(
+            e.message
+                .starts_with("/x/s.toml: coupling.fem_substeps = 3 gives fem steps of"),
+            "{e}"
+        );
+        let e = choose_window(&sc, None, [f64::NAN, 1.0]).unwrap_err();
+        assert!(e.message.starts_with("dem participant reported"), "{e}");
+    }
+
     #[test]
     fn endless_runs_are_refused_and_tiny_steps_are_flagged() {
         let sc = scenario("duration = 1e6");
