@@ -95,13 +95,10 @@ fn settle(s: &mut Scene, duration: f64) {
     }
 }
 
-/// Damped cube at rest on a wall: V = mg/kn. Cundall damping removes the oscillation geometrically; after 0.2 s
-/// (~20 periods of the face contact) the residual is below 1e-6 relative, tolerance 1e-5.
-#[test]
-fn cube_at_rest_on_plane() {
-    let a = 0.1;
+/// A cube of edge `a` (friction angle `phi`) settled for 0.2 s on a wall at z = 0, Cundall damping 0.3.
+fn cube_settled_on_a_wall(a: f64, phi: f64) -> Scene {
     let mut s = Scene::new(
-        vec![mat("stone", 0.5)],
+        vec![mat("stone", phi)],
         Vector3::new(0.0, 0.0, -9.81),
         0.3,
         1e-3,
@@ -110,6 +107,15 @@ fn cube_at_rest_on_plane() {
     s.add_wall(Wall::new(Vector3::zeros(), Vector3::z(), 0));
     s.add_body(cube(a), at(0.5 * a), 0);
     settle(&mut s, 0.2);
+    s
+}
+
+/// Damped cube at rest on a wall: V = mg/kn. Cundall damping removes the oscillation geometrically; after 0.2 s
+/// (~20 periods of the face contact) the residual is below 1e-6 relative, tolerance 1e-5.
+#[test]
+fn cube_at_rest_on_plane() {
+    let a = 0.1;
+    let s = cube_settled_on_a_wall(a, 0.5);
     let v = s
         .pairs
         .iter()
@@ -133,16 +139,7 @@ fn cube_at_rest_on_plane() {
 fn spin_on_a_face_is_braked_by_twisting_friction_and_held() {
     let a = 0.1;
     let phi: f64 = 0.5;
-    let mut s = Scene::new(
-        vec![mat("stone", phi)],
-        Vector3::new(0.0, 0.0, -9.81),
-        0.3,
-        1e-3,
-    )
-    .unwrap();
-    s.add_wall(Wall::new(Vector3::zeros(), Vector3::z(), 0));
-    s.add_body(cube(a), at(0.5 * a), 0);
-    settle(&mut s, 0.2);
+    let mut s = cube_settled_on_a_wall(a, phi);
     s.damping = 0.0;
     let (m, iz) = (s.bodies[0].mass, s.bodies[0].inertia.z);
     let w0 = 1.0;

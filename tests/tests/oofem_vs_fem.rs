@@ -53,6 +53,19 @@ fn max_diff(a: &[f64], b: &[f64]) -> (f64, f64) {
     (d, b.iter().map(|v| v.abs()).fold(0.0, f64::max))
 }
 
+/// The columns `cols` of the two runs' `monitors.csv` agree to 1e-9 of their largest value.
+fn assert_monitors_agree(o: &Run, r: &Run, cols: &[&str]) {
+    let (mo, mr) = (o.csv("monitors.csv"), r.csv("monitors.csv"));
+    for col in cols {
+        let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
+        eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);
+        assert!(
+            m > 0.0 && d <= 1e-9 * m,
+            "{col}: max difference {d} against max {m}"
+        );
+    }
+}
+
 /// Drop-on-block with OOFEM in the FEM seat gives the same stone trajectory (speed) and block
 /// response (the contact force history, which depends on the block's surface motion) as with our
 /// FEM, 4000 steps through the impact and the bounce. The force is zero at the first step, so the
@@ -76,15 +89,7 @@ fn drop_on_block_with_oofem_matches_our_fem() {
         ),
     ];
     let (o, r) = both("dob", &text, &files);
-    let (mo, mr) = (o.csv("monitors.csv"), r.csv("monitors.csv"));
-    for col in ["dem.max_speed", "fem.fext_z"] {
-        let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
-        eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);
-        assert!(
-            m > 0.0 && d <= 1e-9 * m,
-            "{col}: max difference {d} against max {m}"
-        );
-    }
+    assert_monitors_agree(&o, &r, &["dem.max_speed", "fem.fext_z"]);
     o.assert_clean();
 }
 
@@ -116,15 +121,7 @@ fn drop_on_block_with_oofem_sub_cycling_matches_our_fem() {
         o.read("summary.txt")
             .contains("dem_substeps = 2\nfem_substeps = 2\n")
     );
-    let (mo, mr) = (o.csv("monitors.csv"), r.csv("monitors.csv"));
-    for col in ["dem.max_speed", "fem.fext_z", "dem.momentum_z"] {
-        let (d, m) = max_diff(&csv_column(&mo, col), &csv_column(&mr, col));
-        eprintln!("{col}: max difference {d:e}, relative {:e}", d / m);
-        assert!(
-            m > 0.0 && d <= 1e-9 * m,
-            "{col}: max difference {d} against max {m}"
-        );
-    }
+    assert_monitors_agree(&o, &r, &["dem.max_speed", "fem.fext_z", "dem.momentum_z"]);
     o.assert_clean();
 }
 
