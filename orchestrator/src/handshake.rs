@@ -21,6 +21,18 @@ pub(crate) struct Ready {
     pub critical: [f64; 2],
     /// Monitor columns, `<role>.<name>`.
     pub monitor_names: [Vec<String>; 2],
+    /// Capabilities announced in Ready ([`protocol::CAP_AHEAD`]).
+    pub capabilities: [u32; 2],
+}
+
+impl Ready {
+    /// Whether both participants take windows granted ahead, so that the serial window's
+    /// critical path can skip the orchestrator (PROTOCOL.md §4, "Windows granted ahead").
+    pub fn ahead(&self) -> bool {
+        self.capabilities
+            .iter()
+            .all(|c| c & protocol::CAP_AHEAD != 0)
+    }
 }
 
 /// Waits for both Hellos and refuses a participant that speaks another protocol version.
@@ -72,6 +84,7 @@ pub(crate) fn setup(
     let mut ready = Ready {
         critical: [f64::INFINITY; 2],
         monitor_names: Default::default(),
+        capabilities: [0; 2],
     };
     for role in [Role::Fem, Role::Dem] {
         let phase = "during setup";
@@ -87,6 +100,7 @@ pub(crate) fn setup(
         let r = r?;
         expect(&r[0], StatusKind::Ready, None, phase)?;
         ready.critical[role.index()] = r[0].status.critical_dt;
+        ready.capabilities[role.index()] = r[0].status.capabilities;
         ready.monitor_names[role.index()] = monitors::role_columns(role, &r[0].status.message());
         tracing::info!(%role, critical_dt = r[0].status.critical_dt, "participant ready");
     }

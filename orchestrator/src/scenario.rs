@@ -69,6 +69,9 @@ struct Simulation {
     /// Place the protocol-driving threads on one core and the solvers' workers on the others
     /// (`cosim_util::threads`). Default false.
     pin_threads: Option<bool>,
+    /// Grant windows ahead when both participants take them (PROTOCOL.md §4, "Windows granted
+    /// ahead"); false grants every window in turn, as protocol version 1 did. Default true.
+    grant_ahead: Option<bool>,
 }
 
 /// `[coupling]`: sub-cycling (PROTOCOL.md §4, "Coupling windows").
@@ -133,6 +136,8 @@ pub struct Scenario {
     /// Place the run's threads (`cosim_util::threads`): protocol threads on one core, workers on
     /// the others.
     pub pin_threads: bool,
+    /// Grant windows ahead when both participants announce that they take them.
+    pub grant_ahead: bool,
     /// Participant command lines (DEM, FEM); `None` means the built-in server.
     pub commands: [Option<Vec<String>>; 2],
     /// The `[[plot]]` tables with the line each starts on.
@@ -354,6 +359,7 @@ impl Scenario {
                 Some(_) => count(&sim.checkpoint_keep, "checkpoint_keep")? as usize,
             },
             pin_threads: sim.pin_threads.unwrap_or(false),
+            grant_ahead: sim.grant_ahead.unwrap_or(true),
             commands: [command(&file.dem, "dem")?, command(&file.fem, "fem")?],
             plots: file
                 .plot
@@ -403,18 +409,31 @@ mod tests {
         assert_eq!(s.commands[1], Some(vec!["a".to_string()]));
         assert_eq!(s.commands[0], None);
         assert!(!s.pin_threads);
+        assert!(s.grant_ahead);
     }
 
-    /// Checks: `pin_threads` is read, and a value of the wrong type is refused naming its line.
+    /// Checks: the boolean keys `pin_threads` and `grant_ahead` are read, and a value of the
+    /// wrong type is refused naming its line.
     #[test]
-    fn pin_threads_key() {
-        let s = parse(&OK.replace("steps = 10\n", "steps = 10\npin_threads = true\n")).unwrap();
-        assert!(s.pin_threads);
-        let e = parse(&OK.replace("steps = 10\n", "steps = 10\npin_threads = \"yes\"\n"))
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("/x/s.toml:3: "), "{e}");
-        assert!(e.contains("pin_threads"), "{e}");
+    fn boolean_keys() {
+        for key in ["pin_threads", "grant_ahead"] {
+            let flip = if key == "pin_threads" {
+                "true"
+            } else {
+                "false"
+            };
+            let s = parse(&OK.replace("steps = 10\n", &format!("steps = 10\n{key} = {flip}\n")))
+                .unwrap();
+            assert_eq!(
+                (s.pin_threads, s.grant_ahead),
+                (key == "pin_threads", key != "grant_ahead")
+            );
+            let e = parse(&OK.replace("steps = 10\n", &format!("steps = 10\n{key} = \"yes\"\n")))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("/x/s.toml:3: "), "{e}");
+            assert!(e.contains(key), "{e}");
+        }
     }
 
     #[test]

@@ -229,6 +229,13 @@ fn drive(
         tracing::info!(dt, steps, scheme = ?sc.scheme, "running");
     }
     let (mut monitors, bar) = open_outputs(sc, opts, &ready, steps)?;
+    match (sc.grant_ahead, ready.ahead()) {
+        (true, true) => tracing::info!("windows granted ahead"),
+        (false, _) => tracing::info!("windows granted in turn (simulation.grant_ahead = false)"),
+        (true, false) => tracing::info!(
+            "windows granted in turn: a participant does not announce that it takes them ahead"
+        ),
+    }
 
     let start = Instant::now();
     let mut plan = CheckpointPlan {
@@ -252,6 +259,7 @@ fn drive(
         output_interval: sc.output_interval,
         timeout: step_timeout,
         warn_projection: wasteful,
+        ahead: sc.grant_ahead && ready.ahead(),
     };
     let done = stepping::run_steps(&schedule, coord, procs, &mut monitors, &mut plan, &bar)?;
     let interrupted = procs.interrupted;

@@ -8,7 +8,10 @@ use std::path::Path;
 use std::time::Duration;
 
 use protocol::coordinator::{Coordinator, Received, WaitError};
-use protocol::{Command, CommandKind, FLAG_OUTPUT, FailCode, Role, Scheme, StatusKind, scheme};
+use protocol::{
+    Command, CommandKind, FLAG_AHEAD, FLAG_OUTPUT, FLAG_REPORT, FailCode, Role, Scheme, StatusKind,
+    scheme,
+};
 
 use crate::checkpoints::CheckpointPlan;
 use crate::exit::{Exit, RunError};
@@ -137,6 +140,9 @@ pub(crate) struct Schedule {
     /// Warn with the projected wall time whatever it is (a needlessly small dt), not only when
     /// it exceeds [`LONG_RUN`].
     pub warn_projection: bool,
+    /// Both participants take windows granted ahead ([`protocol::CAP_AHEAD`]): the run is
+    /// driven by [`run_ahead`].
+    pub ahead: bool,
 }
 
 /// Wall time over which the first steps are timed for the projection of the run's wall time.
@@ -183,7 +189,22 @@ impl Schedule {
         {
             step.flags |= FLAG_OUTPUT;
         }
+        if self.ahead {
+            step.flags |= FLAG_AHEAD;
+        }
         step
+    }
+
+    /// Sends the Step command of window `n` to `role`, with that role's sub-steps.
+    fn send(&self, n: u64, role: Role, coord: &Coordinator) -> Result<(), RunError> {
+        let mut step = self.command(n);
+        step.substeps = self.substeps[role.index()];
+        coord.send(role, step).map_err(|e| {
+            RunError::new(
+                Exit::Internal,
+                format!("cannot send step {n} to {role}: {e}"),
+            )
+        })
     }
 
     fn is_last(&self, n: u64) -> bool {
@@ -218,6 +239,9 @@ pub(crate) fn run_steps(
     plan: &mut CheckpointPlan,
     bar: &indicatif::ProgressBar,
 ) -> Result<u64, RunError> {
+    if s.ahead {
+        return run_ahead(s, coord, procs, monitors, plan, bar);
+    }
     let mut done_steps = s.range.start;
     let start = std::time::Instant::now();
     let mut projected = false;
@@ -250,18 +274,8 @@ fn step(
     coord: &mut Coordinator,
     procs: &mut Procs,
 ) -> Result<Vec<Received>, RunError> {
-    let step = s.command(n);
     let phase = format!("at step {n}");
-    let send = |coord: &Coordinator, role: Role| {
-        let mut step = step;
-        step.substeps = s.substeps[role.index()];
-        coord.send(role, step).map_err(|e| {
-            RunError::new(
-                Exit::Internal,
-                format!("cannot send step {n} to {role}: {e}"),
-            )
-        })
-    };
+    let send = |coord: &Coordinator, role: Role| s.send(n, role, coord);
     let mut statuses = Vec::with_capacity(2);
     // The scheme's order of grants (protocol::scheme): serial DEM then FEM, parallel both at once.
     if scheme::grants_in_turn(s.scheme) {
@@ -282,4 +296,118 @@ fn step(
     }
     statuses.sort_by_key(|r| r.role);
     Ok(statuses)
+}
+
+/// [`run_steps`] with windows granted ahead (PROTOCOL.md §4, "Windows granted ahead"): both
+/// participants get the Steps of up to [`scheme::AHEAD`] windows beyond the last one both
+/// finished, wait for each other's data and wake each other, so that a serial window costs two
+/// wake-ups and none of them is the orchestrator's. The orchestrator asks to be woken
+/// ([`FLAG_REPORT`]) by the Done of every [`scheme::REPORT_EVERY`]-th window and of the last one
+/// of each grant; it then takes every Done there is, in window order, checks them and writes the
+/// monitors rows, and grants more as [`scheme::ahead_grant`] says. A checkpoint
+/// falls due at a window boundary: nothing beyond it is granted until both finished the windows
+/// before it and the checkpoint is written. A Ctrl-C stops the grants; the windows already
+/// granted are finished first.
+fn run_ahead(
+    s: &Schedule,
+    coord: &mut Coordinator,
+    procs: &mut Procs,
+    monitors: &mut MonitorLog,
+    plan: &mut CheckpointPlan,
+    bar: &indicatif::ProgressBar,
+) -> Result<u64, RunError> {
+    let start = std::time::Instant::now();
+    let mut projected = false;
+    // Windows both finished, the next to grant, and the last boundary asked for a checkpoint.
+    let mut done_steps = s.range.start;
+    let mut granted = s.range.start;
+    let mut checked = s.range.start;
+    let mut held: Option<crate::checkpoints::Reason> = None;
+    loop {
+        if signals::interrupted() && !procs.interrupted {
+            procs.interrupted = true;
+        }
+        if held.is_none() && !procs.interrupted {
+            let limit = scheme::ahead_grant(done_steps, granted, s.range.end).end;
+            let mut upto = granted;
+            while upto < limit {
+                if upto > checked {
+                    checked = upto;
+                    held = plan.due(upto);
+                    if held.is_some() {
+                        break;
+                    }
+                }
+                upto += 1;
+            }
+            grant(s, granted..upto, coord)?;
+            granted = upto;
+        }
+        if done_steps == granted {
+            match held.take() {
+                // The interrupt's own checkpoint comes at this boundary.
+                Some(_) if procs.interrupted => break,
+                Some(reason) => {
+                    plan.write_due(coord, procs, done_steps, reason)?;
+                    continue;
+                }
+                None => break,
+            }
+        }
+        let n = done_steps;
+        let phase = format!("at step {n}");
+        // A Ctrl-C during the wait only stops the grants: the windows in flight finish.
+        let mut watch = |role: Role| {
+            if signals::interrupted() {
+                procs.interrupted = true;
+            }
+            procs.p[role.index()].exit_reason()
+        };
+        let mut statuses = coord
+            .wait(&Role::ALL, s.timeout, &mut watch)
+            .map_err(|e| wait_error(e, procs, &phase))?;
+        for r in &statuses {
+            expect(r, StatusKind::Done, Some(n), &phase)?;
+        }
+        statuses.sort_by_key(|r| r.role);
+        monitors.row(n, s.dt, &statuses)?;
+        done_steps = n + 1;
+        bar.set_position(done_steps);
+        if !projected {
+            projected = project(s, s.range.start, done_steps, start);
+        }
+    }
+    // The interrupt's checkpoint and Stop follow; a further Ctrl-C no longer cuts them short.
+    procs.stopping |= procs.interrupted;
+    bar.finish_and_clear();
+    Ok(done_steps)
+}
+
+/// Sends both participants the Steps of `windows` (granted ahead), each notified once, with
+/// [`FLAG_REPORT`] on those whose Done should wake the orchestrator ([`scheme::ahead_reports`]).
+fn grant(s: &Schedule, windows: Range<u64>, coord: &Coordinator) -> Result<(), RunError> {
+    if windows.is_empty() {
+        return Ok(());
+    }
+    let last = windows.end - 1;
+    for role in Role::ALL {
+        let cmds: Vec<Command> = windows
+            .clone()
+            .map(|n| {
+                let mut c = s.command(n);
+                c.substeps = s.substeps[role.index()];
+                if scheme::ahead_reports(n, last) {
+                    c.flags |= FLAG_REPORT;
+                }
+                c
+            })
+            .collect();
+        coord.send_all(role, &cmds).map_err(|e| {
+            RunError::new(
+                Exit::Internal,
+                format!("cannot send steps {windows:?} to {role}: {e}"),
+            )
+        })?;
+    }
+    Ok(())
 }

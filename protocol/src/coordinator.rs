@@ -110,12 +110,21 @@ impl Coordinator {
     }
 
     /// Sends a command to one participant (the run tag is filled in).
-    pub fn send(&self, role: Role, mut cmd: Command) -> Result<(), Error> {
-        cmd.run_tag = self.run.tag();
+    pub fn send(&self, role: Role, cmd: Command) -> Result<(), Error> {
+        self.send_all(role, &[cmd])
+    }
+
+    /// Sends several commands to one participant (run tags filled in) and notifies it once (the
+    /// Steps of windows granted ahead).
+    pub fn send_all(&self, role: Role, cmds: &[Command]) -> Result<(), Error> {
         let p = &self.ports[role.index()];
-        p.control
-            .send(cmd)
-            .map_err(|e| e.context(format!("sending command to {role}")))?;
+        for &c in cmds {
+            let mut c = c;
+            c.run_tag = self.run.tag();
+            p.control
+                .send(c)
+                .map_err(|e| e.context(format!("sending command to {role}")))?;
+        }
         p.notifier
             .notify()
             .map_err(|e| e.context(format!("notifying {role}")))?;

@@ -17,15 +17,20 @@ pub trait Pod: WireType {
 }
 
 /// Index and value of the first non-finite f64 of `values`, the components of elements of
-/// `per_element` f64s each, as (element index, value). A branch-free integer pass first (a value
-/// is NaN or infinite iff its 11 exponent bits are all set; integer sums vectorise, a
-/// floating-point fold would not), the search only if that finds one.
+/// `per_element` f64s each, as (element index, value). A branch-free integer pass first, the
+/// search only if that finds one. A value is NaN or infinite iff its 11 exponent bits are all
+/// set, and then (and only then) adding one unit of the exponent's lowest bit to them carries
+/// into the sign bit: `(bits & EXP) + 2^52` has bit 63 set. OR-ing those over the slice needs
+/// only and, add and or on 64-bit lanes, which baseline x86-64 (SSE2) has, so the pass runs at
+/// the speed of the loads (a 64-bit compare would not vectorise there; a floating-point fold
+/// would not vectorise at all).
 fn first_non_finite_f64(values: &[f64], per_element: usize) -> Option<(usize, f64)> {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
-    let bad = values
+    const EXP_LSB: u64 = 1 << 52;
+    let carried = values
         .iter()
-        .fold(0u64, |n, v| n + ((v.to_bits() & EXP) == EXP) as u64);
-    if bad == 0 {
+        .fold(0u64, |acc, v| acc | ((v.to_bits() & EXP) + EXP_LSB));
+    if carried >> 63 == 0 {
         return None;
     }
     values
@@ -205,6 +210,43 @@ mod tests {
         assert_eq!(Vec3::first_non_finite(&v), None);
         v[9].v[1] = f64::NEG_INFINITY;
         assert_eq!(Vec3::first_non_finite(&v), Some((9, f64::NEG_INFINITY)));
+    }
+
+    /// The carry probe at the edges of the exponent range: the largest finite values (exponent
+    /// bits 0x7fe, one below all set), subnormals and signed zeros pass; every non-finite bit
+    /// pattern (both infinities, quiet and signalling NaNs of either sign, any payload) is found,
+    /// whatever finite values come before it.
+    #[test]
+    fn the_probe_tells_finite_from_non_finite_at_every_edge() {
+        let finite = [
+            f64::MAX,
+            -f64::MAX,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+            f64::from_bits(1),
+            -0.0,
+            0.0,
+            f64::from_bits(0x7fef_ffff_ffff_ffff),
+        ];
+        let v: Vec<Vec3> = finite.iter().map(|&x| Vec3 { v: [x, -x, x] }).collect();
+        assert_eq!(Vec3::first_non_finite(&v), None);
+        for bits in [
+            0x7ff0_0000_0000_0000u64, // +inf
+            0xfff0_0000_0000_0000,    // -inf
+            0x7ff8_0000_0000_0000,    // quiet NaN
+            0xfff8_0000_0000_0001,    // negative quiet NaN with a payload
+            0x7ff0_0000_0000_0001,    // signalling NaN
+            0x7fff_ffff_ffff_ffff,    // NaN, all payload bits
+        ] {
+            let mut w = v.clone();
+            w[5].v[2] = f64::from_bits(bits);
+            let found = Vec3::first_non_finite(&w);
+            assert_eq!(
+                found.map(|(i, x)| (i, x.to_bits())),
+                Some((5, bits)),
+                "{bits:#x}"
+            );
+        }
     }
 
     /// The count check names the header's count, the payload's length and the expected count

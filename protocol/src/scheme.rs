@@ -69,6 +69,37 @@ pub fn surface_at(received: &[[f64; 3]; 2], elapsed: f64) -> [[f64; 3]; 2] {
     ]
 }
 
+/// How many windows granted ahead (PROTOCOL.md §4, "Windows granted ahead") may be in flight
+/// beyond the last one both participants finished: enough that a participant does not wait for
+/// a grant while the orchestrator, woken by a Done, reacts (tens of µs on a virtual machine,
+/// while a small window takes a few); few enough that a checkpoint due, or a Ctrl-C, waits for at
+/// most this many windows, and that the grants and a Stop fit the control topic's receive buffer
+/// (32), the Done statuses the status topic's.
+pub const AHEAD: u64 = 16;
+
+/// Every how many windows granted ahead the orchestrator asks to be woken by the Done
+/// ([`crate::FLAG_REPORT`]); it grants more while [`AHEAD`] − this many are still in flight, so
+/// that the participants never run dry while it reacts.
+pub const REPORT_EVERY: u64 = 8;
+
+/// The windows to grant ahead now, of a run of `end` windows, when `done` are finished by both
+/// and those before `granted` are granted: up to [`AHEAD`] in flight, and none while more than
+/// [`AHEAD`] − [`REPORT_EVERY`] still are (an empty range).
+pub fn ahead_grant(done: u64, granted: u64, end: u64) -> std::ops::Range<u64> {
+    if granted >= end || granted > done + (AHEAD - REPORT_EVERY) {
+        return granted..granted;
+    }
+    granted..end.min(done + AHEAD)
+}
+
+/// Whether the Step of window `n`, in a grant whose last window is `last`, asks for a
+/// notification with its Done ([`crate::FLAG_REPORT`]): every [`REPORT_EVERY`]-th window, so
+/// that the orchestrator wakes while [`AHEAD`] − [`REPORT_EVERY`] windows are still in flight,
+/// and the last one granted, so that it wakes when they have all finished.
+pub fn ahead_reports(n: u64, last: u64) -> bool {
+    n == last || (n + 1).is_multiple_of(REPORT_EVERY)
+}
+
 /// Whether the orchestrator grants a step to the DEM and the FEM one after the other (serial:
 /// DEM first, its Done before the FEM's Step), or to both at once (parallel).
 pub fn grants_in_turn(scheme: Scheme) -> bool {
@@ -119,6 +150,19 @@ mod tests {
         let k = [[1.0, 2.0, 3.0], [0.5, -1.0, 0.0]];
         assert_eq!(surface_at(&k, 0.0), k);
         assert_eq!(surface_at(&k, 2.0), [[2.0, 0.0, 3.0], [0.5, -1.0, 0.0]]);
+    }
+
+    #[test]
+    fn windows_granted_ahead_are_topped_up_before_they_run_dry() {
+        // A fresh run: the first 16 windows; window 7 and the last granted wake the orchestrator.
+        assert_eq!(ahead_grant(0, 0, 1000), 0..16);
+        assert!(ahead_reports(7, 15) && ahead_reports(15, 15) && !ahead_reports(8, 15));
+        // Woken by window 7's Done: 8 windows in flight, so 8 more; none while 9 are.
+        assert_eq!(ahead_grant(8, 16, 1000), 16..24);
+        assert_eq!(ahead_grant(7, 16, 1000), 16..16);
+        // Never beyond the run's end.
+        assert_eq!(ahead_grant(990, 998, 1000), 998..1000);
+        assert_eq!(ahead_grant(1000, 1000, 1000), 1000..1000);
     }
 
     #[test]

@@ -147,6 +147,22 @@ impl Scheme {
 /// Bit of [`Command::flags`] in a `Step`: write output files for the state after this step.
 pub const FLAG_OUTPUT: u32 = 1;
 
+/// Bit of [`Command::flags`] in a `Step`: the window was granted ahead (PROTOCOL.md §4,
+/// "Windows granted ahead"): the peer's data for it may not be published yet, so the participant
+/// waits for it, and wakes the peer once its own data of the window is published. Only sent to
+/// participants that announced [`CAP_AHEAD`].
+pub const FLAG_AHEAD: u32 = 2;
+
+/// Bit of [`Command::flags`] in a `Step` granted ahead: notify the orchestrator after this
+/// window's Done. The Done of a window granted ahead without it is published without a
+/// notification: the orchestrator takes it when it next wakes, so that it is woken once every
+/// few windows, not twice in each.
+pub const FLAG_REPORT: u32 = 4;
+
+/// Bit of [`Status::capabilities`] in `Ready`: the participant takes Steps granted ahead
+/// ([`FLAG_AHEAD`]): it waits for the peer's data itself and wakes the peer directly.
+pub const CAP_AHEAD: u32 = 1;
+
 /// A command from the orchestrator to one participant (topic `control`).
 #[derive(Debug, Clone, Copy)]
 #[repr(C)]
@@ -277,7 +293,8 @@ pub struct Status {
     pub version_len: u32,
     /// Number of valid bytes in `message`.
     pub message_len: u32,
-    pub reserved: u32,
+    /// Ready: the participant's capabilities ([`CAP_AHEAD`]). Other statuses: 0.
+    pub capabilities: u32,
     /// Failed: the error text. Ready: comma-separated monitor names.
     pub message: [u8; MESSAGE_CAPACITY],
 }
@@ -299,7 +316,7 @@ impl Default for Status {
             name_len: 0,
             version_len: 0,
             message_len: 0,
-            reserved: 0,
+            capabilities: 0,
             message: [0; MESSAGE_CAPACITY],
         }
     }

@@ -6,6 +6,12 @@
 //!   orchestrator through `protocol::coordinator`; the two test participants are separate
 //!   processes with `verify = false` (they compute nothing and touch the arrays only as the
 //!   protocol does: the finiteness check on receipt).
+//! - `round_ahead/<nodes>`: the same serial window when both participants take windows granted
+//!   ahead (PROTOCOL.md §4, "Windows granted ahead"): the bench grants windows as the
+//!   orchestrator does (up to 16 beyond the last finished one, woken every 8th); the DEM's
+//!   publication wakes the FEM, the FEM's wakes the DEM, and the Done statuses reach the bench
+//!   off that path. The time per window in steady state, next to
+//!   `round/<nodes>` (the grants in turn) measured in the same run.
 //! - `exchange/<nodes>`: the data exchange alone, in one process without wake-ups: publish
 //!   forces, take them, publish kinematics, take them (the kinematics for step 0 was never
 //!   published here, so the DEM takes step+1 right after the FEM published it).
@@ -20,30 +26,46 @@ use protocol::coordinator::Coordinator;
 
 const PARTICIPANT: &str = env!("CARGO_BIN_EXE_test-participant");
 
-fn round(c: &mut Criterion) {
-    let mut g = c.benchmark_group("round");
+/// Two bare test participants (no array contents, no order log) over `nodes` interface nodes,
+/// set up for steps.
+fn bare_session(name: &str, nodes: usize) -> Session {
+    let config = format!("[dem]\nverify = false\n[fem]\nverify = false\nnodes = {nodes}\n");
+    Session::start(
+        &format!("{name}{nodes}"),
+        &config,
+        [PARTICIPANT, PARTICIPANT],
+        &[],
+    )
+}
+
+/// The groups `round` (`ahead` false: each window granted in turn) and `round_ahead`: the time
+/// per serial window after 50 windows of warm-up.
+fn rounds(c: &mut Criterion, group: &str, ahead: bool) {
+    let mut g = c.benchmark_group(group);
     for nodes in [1usize, 10_000, 100_000] {
-        let config = format!("[dem]\nverify = false\n[fem]\nverify = false\nnodes = {nodes}\n");
-        let mut s = Session::start(
-            &format!("round{nodes}"),
-            &config,
-            [PARTICIPANT, PARTICIPANT],
-            &[],
-        );
-        for _ in 0..50 {
-            s.round(1e-6);
-        }
+        let mut s = bare_session(group, nodes);
+        let windows = |s: &mut Session, n: u64| match ahead {
+            true => s.rounds_ahead(n, 1e-6),
+            false => (0..n).for_each(|_| s.round(1e-6)),
+        };
+        windows(&mut s, 50);
         g.bench_function(BenchmarkId::from_parameter(nodes), |b| {
             b.iter_custom(|iters| {
                 let t = Instant::now();
-                for _ in 0..iters {
-                    s.round(1e-6);
-                }
+                windows(&mut s, iters);
                 t.elapsed()
             })
         });
     }
     g.finish();
+}
+
+fn round(c: &mut Criterion) {
+    rounds(c, "round", false);
+}
+
+fn round_ahead(c: &mut Criterion) {
+    rounds(c, "round_ahead", true);
 }
 
 fn exchange(c: &mut Criterion) {
@@ -74,5 +96,5 @@ fn exchange(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, round, exchange);
+criterion_group!(benches, round, round_ahead, exchange);
 criterion_main!(benches);

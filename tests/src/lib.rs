@@ -52,6 +52,8 @@ pub mod session {
         _dir: tempfile::TempDir,
         step: u64,
         scheme: Scheme,
+        /// Both participants announced [`protocol::CAP_AHEAD`].
+        pub ahead: bool,
     }
 
     fn cmd(kind: CommandKind) -> protocol::Command {
@@ -116,6 +118,7 @@ pub mod session {
             coord.wait(&Role::ALL, t, &mut |_| None).expect("hello");
             let mut setup = cmd(CommandKind::Setup);
             setup.scheme = scheme as u32;
+            let mut ahead = true;
             for role in [Role::Fem, Role::Dem] {
                 coord.send(role, setup).expect("send setup");
                 let r = coord.wait(&[role], t, &mut |_| None).expect("ready");
@@ -125,6 +128,7 @@ pub mod session {
                     "{}",
                     r[0].status.message()
                 );
+                ahead &= r[0].status.capabilities & protocol::CAP_AHEAD != 0;
             }
             Session {
                 coord,
@@ -132,6 +136,7 @@ pub mod session {
                 _dir: dir,
                 step: 0,
                 scheme,
+                ahead,
             }
         }
 
@@ -166,6 +171,58 @@ pub mod session {
                 }
             }
             self.step += 1;
+        }
+
+        /// `count` coupled windows as the orchestrator drives them when both participants take
+        /// windows granted ahead: the grants of [`protocol::scheme::ahead_grant`], the Dones that
+        /// notify of [`protocol::scheme::ahead_reports`], both Done statuses of each window taken
+        /// in order.
+        pub fn rounds_ahead(&mut self, count: u64, dt: f64) {
+            use protocol::scheme::{ahead_grant, ahead_reports};
+            assert!(
+                self.ahead,
+                "the participants do not take windows granted ahead"
+            );
+            let end = self.step + count;
+            let mut granted = self.step;
+            while self.step < end {
+                let windows = ahead_grant(self.step, granted, end);
+                if !windows.is_empty() {
+                    let last = windows.end - 1;
+                    let cmds: Vec<protocol::Command> = windows
+                        .clone()
+                        .map(|n| {
+                            let mut c = cmd(CommandKind::Step);
+                            c.step = n;
+                            c.time = n as f64 * dt;
+                            c.dt = dt;
+                            c.substeps = 1;
+                            c.flags = protocol::FLAG_AHEAD;
+                            if ahead_reports(n, last) {
+                                c.flags |= protocol::FLAG_REPORT;
+                            }
+                            c
+                        })
+                        .collect();
+                    for role in Role::ALL {
+                        self.coord.send_all(role, &cmds).expect("send steps");
+                    }
+                    granted = windows.end;
+                }
+                let r = self
+                    .coord
+                    .wait(&Role::ALL, Duration::from_secs(30), &mut |_| None)
+                    .expect("done");
+                for s in &r {
+                    assert_eq!(
+                        (s.status.kind, s.status.step),
+                        (StatusKind::Done as u32, self.step),
+                        "{}",
+                        s.status.message()
+                    );
+                }
+                self.step += 1;
+            }
         }
     }
 

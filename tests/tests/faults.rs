@@ -11,11 +11,14 @@ use std::time::{Duration, Instant};
 
 use common::*;
 
-/// The shipped drop-on-block scenario, 1500 steps (through the impact), a checkpoint every 100.
+/// The shipped drop-on-block scenario, 3000 steps (through the impact), a checkpoint every 100.
+/// The kills below come by step 1410: the rest of the run (tens of ms even with windows granted
+/// ahead, a few µs each) is longer than the 10 ms in which the test notices the monitors row it
+/// waits for, so the kill always falls in the steps, never after Stop.
 fn short_drop() -> (String, String) {
     let text = shipped_scenario("drop-on-block.toml").replace(
         "duration = 0.15 ",
-        "steps = 1500\ncheckpoint_interval = 100\ndt = 7e-6\n#",
+        "steps = 3000\ncheckpoint_interval = 100\ndt = 7e-6\n#",
     );
     (text, shipped_scenario("drop-on-block-stone.json"))
 }

@@ -302,11 +302,13 @@ fn ctrl_c_with_a_participant_that_cannot_checkpoint_exits_130() {
 /// the run at the first one, naming the participant and the way out.
 #[test]
 fn a_participant_that_cannot_checkpoint_runs_without_periodic_checkpoints() {
-    // A period of a microsecond makes a checkpoint due after every step.
+    // A period of a microsecond makes a checkpoint due after every step (with every window
+    // granted in turn: windows granted ahead are granted up to 16 at a time, and a checkpoint
+    // falls due at the first boundary not granted yet).
     let r = run(
         "period-refused",
         &scenario(
-            "steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6",
+            "steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6\ngrant_ahead = false",
             "",
             "refuse_checkpoint = true",
         ),
@@ -351,9 +353,14 @@ fn periodic_checkpoints_keep_the_newest() {
         v.sort();
         v
     };
+    // A checkpoint after every step, as above: windows granted in turn.
     let r = run(
         "keep-default",
-        &scenario("steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6", "", ""),
+        &scenario(
+            "steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6\ngrant_ahead = false",
+            "",
+            "",
+        ),
     );
     r.assert_code(0);
     // After every step but the last: the newest two are after 28 and 29 steps.
@@ -361,7 +368,7 @@ fn periodic_checkpoints_keep_the_newest() {
     let r = run(
         "keep-all",
         &scenario(
-            "steps = 12\ndt = 1e-3\ncheckpoint_period = 1e-6\ncheckpoint_keep = 0",
+            "steps = 12\ndt = 1e-3\ncheckpoint_period = 1e-6\ncheckpoint_keep = 0\ngrant_ahead = false",
             "",
             "",
         ),

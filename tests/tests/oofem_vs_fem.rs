@@ -125,6 +125,64 @@ fn drop_on_block_with_oofem_sub_cycling_matches_our_fem() {
     o.assert_clean();
 }
 
+/// The OOFEM plugin takes windows granted ahead too (PROTOCOL.md §4, "Windows granted ahead":
+/// it waits for the DEM's forces itself and wakes the DEM when its kinematics are out): in both
+/// schemes, with two sub-steps on each side, the run monitors, the DEM's series and the plugin's
+/// own monitors are byte for byte those of the same run granted in turn
+/// (`simulation.grant_ahead = false`); the orchestrator's log says which it did.
+#[test]
+fn oofem_takes_windows_granted_ahead_with_byte_identical_results() {
+    let files = [
+        mesh(),
+        (
+            "drop-on-block-stone.json",
+            shipped_scenario("drop-on-block-stone.json"),
+        ),
+    ];
+    for scheme in ["serial", "parallel"] {
+        let run = |ahead: bool| {
+            let text = format!(
+                "{}\n[coupling]\nwindow = 1.4e-5\ndem_substeps = 2\nfem_substeps = 2\n",
+                shipped_scenario("drop-on-block-oofem.toml")
+                    .replace(
+                        "command = [\"../plugins/oofem/oofem-participant\"]",
+                        &format!("command = [\"{}\"]", plugin()),
+                    )
+                    .replace(
+                        "duration = 0.15 ",
+                        &format!("steps = 1200\nscheme = \"{scheme}\"\ngrant_ahead = {ahead}\n#"),
+                    )
+            );
+            let r = start_with_files(&format!("oofem-ahead-{scheme}-{ahead}"), &text, &files)
+                .wait(Duration::from_secs(300));
+            r.assert_code(0);
+            r
+        };
+        let (ahead, in_turn) = (run(true), run(false));
+        assert!(
+            ahead
+                .read("logs/orchestrator.log")
+                .contains("windows granted ahead")
+        );
+        assert!(
+            in_turn
+                .read("logs/orchestrator.log")
+                .contains("windows granted in turn (simulation.grant_ahead = false)")
+        );
+        for f in ["monitors.csv", "dem/monitors.csv", "fem/monitors.csv"] {
+            assert!(
+                ahead.read(f) == in_turn.read(f),
+                "{scheme}: {f} differs between windows granted ahead and in turn"
+            );
+        }
+        // The contact happened within these windows, so the comparison covers forces.
+        let fz = csv_column(&ahead.csv("monitors.csv"), "fem.fext_z");
+        assert!(fz.iter().any(|f| f.abs() > 100.0), "{scheme}: no impact");
+        ahead.assert_clean();
+        in_turn.assert_clean();
+    }
+}
+
 /// The same block, clamped at its base, its top face pushed down by a load that ramps from zero
 /// at step 0 to 10 N per node at step 100 (the test DEM in `constant_force` mode records the
 /// kinematics it receives). Nodal displacements of OOFEM and our FEM over 400 steps agree to

@@ -57,6 +57,46 @@ fn a_window_of_one_step_each_is_byte_identical_to_the_plain_scheme() {
     window.assert_clean();
 }
 
+/// Windows granted ahead (PROTOCOL.md §4, "Windows granted ahead": each participant waits for
+/// the other's data and wakes it directly, the orchestrator off the serial window's path) change
+/// who waits for whom, never which data a window uses: in both schemes, with sub-steps on both
+/// sides and output files along the way, the monitors, the DEM's own series and the FEM history
+/// are byte for byte those of the same run with every window granted in turn
+/// (`simulation.grant_ahead = false`). The orchestrator's log says which it did.
+#[test]
+fn windows_granted_ahead_are_byte_identical_to_windows_granted_in_turn() {
+    for scheme in ["serial", "parallel"] {
+        let text = |ahead: bool| {
+            scenario(0.01, None, &coupling(2, 2)).replace(
+                "duration = 0.01 ",
+                &format!("duration = 0.01\nscheme = \"{scheme}\"\ngrant_ahead = {ahead} "),
+            )
+        };
+        let ahead = run_drop(&format!("win-ahead-{scheme}"), &text(true));
+        let in_turn = run_drop(&format!("win-turn-{scheme}"), &text(false));
+        let said = |r: &Run, what: &str| {
+            let log = r.read("logs/orchestrator.log");
+            assert!(
+                log.contains(what),
+                "{scheme}: the log lacks {what:?}:\n{log}"
+            );
+        };
+        said(&ahead, "windows granted ahead");
+        said(
+            &in_turn,
+            "windows granted in turn (simulation.grant_ahead = false)",
+        );
+        for f in ["monitors.csv", "dem/monitors.csv", "fem/fem_history.csv"] {
+            assert!(
+                ahead.read(f) == in_turn.read(f),
+                "{scheme}: {f} differs between windows granted ahead and in turn"
+            );
+        }
+        ahead.assert_clean();
+        in_turn.assert_clean();
+    }
+}
+
 /// The stones' linear momentum change over the impact, less gravity's share, and the impulse the
 /// block received: (stone, block) vectors (N·s). The stone's is P(n1) − P(n0) − m·g·(t1 − t0)
 /// between the window before the first contact and the one after the last (the DEM's

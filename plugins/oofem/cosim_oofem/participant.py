@@ -72,6 +72,8 @@ class FemParticipant:
             if c.kind == wire.SETUP:
                 self.setup(c)
             elif c.kind == wire.STEP:
+                # A window granted ahead that met a Stop while waiting for the forces is not
+                # taken; the Stop comes next.
                 self.do_step(c)
             elif c.kind == wire.CHECKPOINT:
                 # Refused, and the run goes on: the orchestrator decides whether it can do without
@@ -135,11 +137,14 @@ class FemParticipant:
         print(f"oofem-participant: {len(self.model.nodes)} nodes, {len(self.model.tets)} tets, "
               f"{len(iface.mesh_nodes)} interface nodes, critical dt {crit:.6e} s", file=sys.stderr, flush=True)
         self.ports.send_status(wire.READY, step=c.step, critical_dt=crit, message=",".join(self.monitors.names),
-                              n_names=len(self.monitors.names))
+                               n_names=len(self.monitors.names), capabilities=wire.CAP_AHEAD)
 
     def do_step(self, c):
         """One coupling window n: forces, ``c.substeps`` OOFEM steps of dt / substeps under those
-        forces (PROTOCOL.md §4, "Coupling windows"), kinematics tagged n+1, Done{n}."""
+        forces (PROTOCOL.md §4, "Coupling windows"), kinematics tagged n+1, Done{n}. A window
+        granted ahead (``wire.FLAG_AHEAD``) waits for the forces, wakes the DEM once the
+        kinematics are published, and notifies the orchestrator of its Done only when asked
+        (``wire.FLAG_REPORT``); if a Stop comes while it waits, the window is not taken."""
         from .solver import OofemSolver, SolverError  # noqa: PLC0415
 
         n = c.step
@@ -167,7 +172,15 @@ class FemParticipant:
             raise FailureReport(FailCode.SOLVER,
                                 f"OOFEM chose the time step {self.solver.oofem_dt!r} s instead of {h!r} s")
         source = wire.fem_forces_step(self.scheme, n, self.first_step)
-        forces = None if source is None else self.ports.receive_forces(source)
+        ahead = bool(c.flags & wire.FLAG_AHEAD)
+        if source is None:
+            forces = None
+        elif ahead:
+            forces = self.ports.wait_for_peer(lambda: self.ports.receive_forces(source, required=False))
+            if forces is None:
+                return
+        else:
+            forces = self.ports.receive_forces(source)
         try:
             # The window's forces (the DEM's mean over its sub-steps) act through every sub-step.
             for i in range(k):
@@ -182,6 +195,8 @@ class FemParticipant:
                                 f"(mesh node {int(self.model.interface.mesh_nodes[bad[0]])}): the step diverged")
         t1 = c.time + c.dt
         self.ports.publish_kinematics(n + 1, t1, self.model.interface.coords + u, v)
+        if ahead:
+            self.ports.wake_peer()
         values = self.monitors.values(self.solver, t1)
         try:
             self.monitors.record(n, t1, values)
@@ -189,7 +204,8 @@ class FemParticipant:
             raise FailureReport(FailCode.IO, f"writing {self.out}/monitors.csv: {e}") from e
         self.steps_done += 1
         self.next_step = n + 1
-        self.ports.send_status(wire.DONE, step=n, monitors=values)
+        self.ports.send_status(wire.DONE, step=n, monitors=values,
+                               notify=not ahead or bool(c.flags & wire.FLAG_REPORT))
 
     def finish(self):
         """Closes the outputs."""

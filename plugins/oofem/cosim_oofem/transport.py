@@ -13,6 +13,7 @@ publishers use ``DiscardData``: in lockstep a receive buffer of two never fills 
 stopped reading, and then the peer fails on the missing sample while a retrying send would hang.
 """
 
+import collections
 import ctypes
 import os
 import time
@@ -52,6 +53,8 @@ class Ports:
         self.run_id = run_id
         self.role = role
         rname = "fem" if role == wire.ROLE_FEM else "dem"
+        peer = "dem" if role == wire.ROLE_FEM else "fem"
+        self.pending = collections.deque()  # commands taken while waiting for the peer's data
         self.tag = wire.run_tag(run_id)
         self.parent_pid = os.getppid()
         self.node = (iox2.NodeBuilder.new()
@@ -65,6 +68,7 @@ class Ports:
             self.control_ev = sb(_name(pre + f"{rname}/control")).event().open()
             self.status_svc = sb(_name(pre + f"{rname}/status")).publish_subscribe(wire.Status).open()
             self.status_ev = sb(_name(pre + "status")).event().open()
+            self.peer_ev = sb(_name(pre + f"{peer}/control")).event().open()
             self.nodes_svc = (sb(_name(pre + "interface/nodes")).publish_subscribe(iox2.Slice[wire.Vec3])
                               .user_header(wire.DataHeader).open())
             self.tris_svc = (sb(_name(pre + "interface/triangles")).publish_subscribe(iox2.Slice[wire.Triangle])
@@ -81,6 +85,7 @@ class Ports:
         self._data_subscribers()
         self.status = self.status_svc.publisher_builder().max_loaned_samples(1).create()
         self.status_notifier = self.status_ev.notifier_builder().create()
+        self.peer_notifier = self.peer_ev.notifier_builder().create()
         self.n_nodes = 0
 
     def _data_subscribers(self):
@@ -89,13 +94,16 @@ class Ports:
     # ---- status -------------------------------------------------------------------------
 
     def send_status(self, kind, step=0, code=0, critical_dt=0.0, monitors=(), message="",
-                    name="", version="", protocol_version=0, n_names=None):
-        """Publishes one Status and notifies the orchestrator (event id = the role code).
+                    name="", version="", protocol_version=0, n_names=None, capabilities=0,
+                    notify=True):
+        """Publishes one Status and notifies the orchestrator (event id = the role code) unless
+        ``notify`` is false (the Done of a window granted ahead without FLAG_REPORT).
         ``n_names`` (Ready) is the number of monitor names in ``message``."""
         s = wire.Status()
         s.kind, s.role, s.code, s.step = kind, self.role, code, step
         s.protocol_version = protocol_version
         s.critical_dt = critical_dt
+        s.capabilities = capabilities
         s.pid = os.getpid()
         m = list(monitors)[: wire.MAX_MONITORS]
         for i, v in enumerate(m):
@@ -105,30 +113,71 @@ class Ports:
         s.name_len = wire.put_text(s.name, name)
         s.version_len = wire.put_text(s.version, version)
         self.status.send_copy(s)
-        self.status_notifier.notify_with_custom_event_id(iox2.EventId.new(self.role))
+        if notify:
+            self.status_notifier.notify_with_custom_event_id(iox2.EventId.new(self.role))
 
     # ---- commands -----------------------------------------------------------------------
 
     def next_command(self):
-        """Blocks until the next command (a copy); raises OrchestratorGone or ProtocolFailure."""
+        """Blocks until the next command (a copy); raises OrchestratorGone or ProtocolFailure.
+        Commands taken while waiting for the peer's data (``wait_for_peer``) come first."""
+        if self.pending:
+            return self.pending.popleft()
         last_check = time.monotonic()
         while True:
-            sample = self.control.receive()
-            if sample is not None:
-                c = wire.Command()
-                ctypes.memmove(ctypes.byref(c), sample.payload_ptr, ctypes.sizeof(c))
-                sample.delete()
-                if c.kind not in wire.COMMAND_NAMES:
-                    raise ProtocolFailure(FailCode.PROTOCOL, f"protocol violation: unknown command kind {c.kind}")
-                if c.run_tag != self.tag:
-                    raise ProtocolFailure(
-                        FailCode.PROTOCOL,
-                        f"protocol violation: command for another run (tag {c.run_tag:#x}, expected {self.tag:#x})")
+            c = self._take_command()
+            if c is not None:
                 return c
             self.control_listener.timed_wait(iox2.Duration.from_secs_f64(LIVENESS_SLICE_S))
             if time.monotonic() - last_check >= LIVENESS_SLICE_S:
                 last_check = time.monotonic()
                 self.check_orchestrator()
+
+    def wait_for_peer(self, take):
+        """A window granted ahead (PROTOCOL.md §4): blocks until ``take()`` returns the peer's
+        data (not None) and returns it, or returns None when a Stop arrives first (it is kept
+        for ``next_command``; the Steps granted before it are dropped). The peer wakes this
+        participant's control listener once it has published; commands arriving meanwhile are
+        kept in order. No timeout of its own: the orchestrator watches the peer."""
+        last_check = time.monotonic()
+        while True:
+            x = take()
+            if x is not None:
+                return x
+            while True:
+                c = self._take_command()
+                if c is None:
+                    break
+                if c.kind == wire.STOP:
+                    self.pending.clear()
+                    self.pending.append(c)
+                    return None
+                self.pending.append(c)
+            self.control_listener.timed_wait(iox2.Duration.from_secs_f64(LIVENESS_SLICE_S))
+            if time.monotonic() - last_check >= LIVENESS_SLICE_S:
+                last_check = time.monotonic()
+                self.check_orchestrator()
+
+    def wake_peer(self):
+        """Notifies the peer's control event (event id = our role code): our data of a window
+        granted ahead is published."""
+        self.peer_notifier.notify_with_custom_event_id(iox2.EventId.new(self.role))
+
+    def _take_command(self):
+        """The next command of the control topic (a copy, checked), or None; no waiting."""
+        sample = self.control.receive()
+        if sample is None:
+            return None
+        c = wire.Command()
+        ctypes.memmove(ctypes.byref(c), sample.payload_ptr, ctypes.sizeof(c))
+        sample.delete()
+        if c.kind not in wire.COMMAND_NAMES:
+            raise ProtocolFailure(FailCode.PROTOCOL, f"protocol violation: unknown command kind {c.kind}")
+        if c.run_tag != self.tag:
+            raise ProtocolFailure(
+                FailCode.PROTOCOL,
+                f"protocol violation: command for another run (tag {c.run_tag:#x}, expected {self.tag:#x})")
+        return c
 
     def check_orchestrator(self):
         """Raises OrchestratorGone if the orchestrator's process or iceoryx2 node is gone.
@@ -173,12 +222,15 @@ class Ports:
         ctypes.memmove(s.payload_ptr, data.ctypes.data, data.nbytes)
         s.assume_init().send()
 
-    def _take(self, sub, topic, sender, step, width, expected):
+    def _take(self, sub, topic, sender, step, width, expected, required=True):
         """The next sample of ``sub`` (elements of ``width`` f64) as an (n, width) numpy copy,
         checked as the Rust side checks it: present, this run's tag, tagged ``step``, header count
         = slice length = ``expected``, every value finite. Raises ProtocolFailure with the
-        matching code."""
+        matching code. Without ``required`` (waiting for a window granted ahead), no sample yet
+        is None."""
         sample = sub.receive()
+        if sample is None and not required:
+            return None
         if sample is None:
             raise ProtocolFailure(FailCode.MISSING_DATA,
                                   f"no {topic} sample from {sender} for step {step} (the protocol guarantees it is there)")
@@ -213,13 +265,13 @@ class Ports:
 
     def close(self):
         """Releases every port, then the node."""
-        for name in ("kin_pub", "tris_pub", "nodes_pub", "status_notifier", "status", "forces",
-                     "control_listener", "control"):
+        for name in ("kin_pub", "tris_pub", "nodes_pub", "peer_notifier", "status_notifier", "status",
+                     "forces", "control_listener", "control"):
             p = getattr(self, name, None)
             if p is not None:
                 p.delete()
                 setattr(self, name, None)
-        for name in ("kin_svc", "forces_svc", "tris_svc", "nodes_svc", "status_ev", "status_svc",
+        for name in ("kin_svc", "forces_svc", "tris_svc", "nodes_svc", "peer_ev", "status_ev", "status_svc",
                      "control_ev", "control_svc"):
             setattr(self, name, None)
         self.node = None
@@ -253,7 +305,8 @@ class FemPorts(Ports):
         data = np.concatenate([positions, velocities], axis=1).astype(np.float64)
         self._publish(self.kin_pub, step, t, data, wire.Kinematics)
 
-    def receive_forces(self, step):
-        """The forces (N, (n, 3), a copy) tagged ``step``."""
-        return self._take(self.forces, "forces", "dem", step, 3, self.n_nodes)
+    def receive_forces(self, step, required=True):
+        """The forces (N, (n, 3), a copy) tagged ``step``; None if not ``required`` and not
+        published yet."""
+        return self._take(self.forces, "forces", "dem", step, 3, self.n_nodes, required)
 

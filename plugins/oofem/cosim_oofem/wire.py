@@ -39,6 +39,11 @@ def fem_forces_step(scheme, step, first_step):
 
 # Step flags
 FLAG_OUTPUT = 1
+FLAG_AHEAD = 2   # the window is granted ahead: wait for the peer's data, wake the peer (PROTOCOL.md §4)
+FLAG_REPORT = 4  # with FLAG_AHEAD: notify the orchestrator after this window's Done
+
+# Status.capabilities bits (in Ready)
+CAP_AHEAD = 1    # takes windows granted ahead
 
 
 class FailCode:
@@ -147,7 +152,7 @@ class Status(ctypes.Structure):
         ("name_len", ctypes.c_uint32),
         ("version_len", ctypes.c_uint32),
         ("message_len", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
+        ("capabilities", ctypes.c_uint32),
         ("message", ctypes.c_uint8 * MESSAGE_CAPACITY),
     ]
 

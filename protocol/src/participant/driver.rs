@@ -6,12 +6,12 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use crate::participant::connection::{Announce, Participant};
+use crate::participant::connection::{Announce, Awaited, Participant};
 use crate::participant::links::{DemLink, FemLink, Interface};
 use crate::scheme;
 use crate::{
-    Command, CommandKind, Error, FLAG_OUTPUT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId,
-    Scheme, Vec3,
+    CAP_AHEAD, Command, CommandKind, Error, FLAG_AHEAD, FLAG_OUTPUT, FLAG_REPORT, FailCode,
+    Kinematics, PROTOCOL_VERSION, Role, RunId, Scheme, Vec3,
 };
 
 /// What Setup tells a participant.
@@ -62,6 +62,11 @@ struct Window {
     length: f64,
     output: bool,
     substeps: u32,
+    /// Granted ahead ([`FLAG_AHEAD`]): wait for the peer's data, and wake the peer after
+    /// publishing.
+    ahead: bool,
+    /// Notify the orchestrator after the Done ([`FLAG_REPORT`]; always when not granted ahead).
+    report: bool,
 }
 
 impl Window {
@@ -272,13 +277,15 @@ trait Seat {
     /// reports (critical step, monitor names).
     fn setup(&mut self, info: &SetupInfo) -> Result<(Self::Running, f64, Vec<String>), LoopError>;
     /// One window: take the peer's data, step the solver through the window's sub-steps,
-    /// publish this role's data. Returns when the solver started and ended (for the timing).
+    /// publish this role's data. Returns when the solver started and ended (for the timing), or
+    /// `None` if a Stop came while waiting for the peer's data (a window granted ahead).
     fn step(
         &mut self,
+        p: &mut Participant,
         running: &mut Self::Running,
         info: &SetupInfo,
         w: &Window,
-    ) -> Result<(Instant, Instant), LoopError>;
+    ) -> Result<Option<Stepped>, LoopError>;
     /// What the role takes in before it writes a checkpoint after `step` completed steps.
     fn before_checkpoint(
         &mut self,
@@ -314,13 +321,27 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
 
     fn step(
         &mut self,
+        p: &mut Participant,
         running: &mut S::Running,
         info: &SetupInfo,
         w: &Window,
-    ) -> Result<(Instant, Instant), LoopError> {
+    ) -> Result<Option<Stepped>, LoopError> {
+        let link = &self.link;
+        let mut waited = Duration::ZERO;
         let forces = match scheme::fem_forces_step(info.scheme, w.step, info.first_step) {
             Some(n) if self.held == Some(n) => None,
-            Some(n) => Some(self.link.receive_forces(n)?),
+            Some(n) => match peer_data(
+                p,
+                w.ahead,
+                || link.receive_forces(n),
+                || link.try_receive_forces(n),
+            )? {
+                Some((f, blocked)) => {
+                    waited = blocked;
+                    Some(f)
+                }
+                None => return Ok(None),
+            },
             None => None,
         };
         let t1 = Instant::now();
@@ -337,7 +358,10 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
             .publish_kinematics(w.step + 1, w.time + w.length, |o| {
                 running.kinematics(Kinematics::as_pairs_mut(o))
             })?;
-        Ok((t1, t2))
+        if w.ahead {
+            p.wake_peer()?;
+        }
+        Ok(Some(Stepped { waited, t1, t2 }))
     }
 
     fn before_checkpoint(
@@ -378,13 +402,22 @@ impl<S: DemSolver> Seat for DemSeat<'_, S> {
 
     fn step(
         &mut self,
+        p: &mut Participant,
         running: &mut S::Running,
         _info: &SetupInfo,
         w: &Window,
-    ) -> Result<(Instant, Instant), LoopError> {
-        let kin = self
-            .link
-            .receive_kinematics(scheme::dem_kinematics_step(w.step))?;
+    ) -> Result<Option<Stepped>, LoopError> {
+        let link = &self.link;
+        let k = scheme::dem_kinematics_step(w.step);
+        let Some((kin, waited)) = peer_data(
+            p,
+            w.ahead,
+            || link.receive_kinematics(k),
+            || link.try_receive_kinematics(k),
+        )?
+        else {
+            return Ok(None);
+        };
         let received = Kinematics::as_pairs(kin.data());
         let t1 = Instant::now();
         if w.substeps == 1 {
@@ -397,7 +430,10 @@ impl<S: DemSolver> Seat for DemSeat<'_, S> {
                 filled = running.forces(Vec3::as_arrays_mut(o))
             })?;
             filled?;
-            return Ok((t1, t2));
+            if w.ahead {
+                p.wake_peer()?;
+            }
+            return Ok(Some(Stepped { waited, t1, t2 }));
         }
         // Sub-cycling: the surface moves on through the window (scheme::surface_at), and the
         // FEM gets the mean of the sub-steps' forces, so that the impulse it receives over the
@@ -433,8 +469,37 @@ impl<S: DemSolver> Seat for DemSeat<'_, S> {
                 *o = s.map(|x| x / k);
             }
         })?;
-        Ok((t1, t2))
+        if w.ahead {
+            p.wake_peer()?;
+        }
+        Ok(Some(Stepped { waited, t1, t2 }))
     }
+}
+
+/// How a window went, for the timing: how long the participant blocked for the peer's data
+/// (windows granted ahead), and when the solver started and ended.
+struct Stepped {
+    waited: Duration,
+    t1: Instant,
+    t2: Instant,
+}
+
+/// The peer's data of a window, with the time blocked for it. A window granted in turn comes
+/// after the peer's Done, so the data must be there (`now`, which names what is missing);
+/// one granted ahead waits for it (`when_there`) until it is, or until a Stop (`None`).
+fn peer_data<T>(
+    p: &mut Participant,
+    ahead: bool,
+    now: impl FnOnce() -> Result<T, Error>,
+    when_there: impl FnMut() -> Result<Option<T>, Error>,
+) -> Result<Option<(T, Duration)>, LoopError> {
+    if !ahead {
+        return Ok(Some((now()?, Duration::ZERO)));
+    }
+    Ok(match p.wait_for_peer(when_there)? {
+        Awaited::Data(x, waited) => Some((x, waited)),
+        Awaited::Stopped => None,
+    })
 }
 
 /// Connect-to-Stop for one role: the loop of PROTOCOL.md §4, then the final status.
@@ -457,7 +522,7 @@ fn participant_loop<S: Seat>(
             let info = setup_info(p, &c)?;
             st.step = info.first_step;
             let (running, critical_dt, monitor_names) = seat.setup(&info)?;
-            p.ready(critical_dt, &monitor_names)?;
+            p.ready(critical_dt, &monitor_names, CAP_AHEAD)?;
             (info, running)
         }
         Next::Stop => {
@@ -472,10 +537,19 @@ fn participant_loop<S: Seat>(
         match command {
             Next::Setup(_) => return Err(protocol("second Setup")),
             Next::Step(w) => {
-                st.step = w.step;
-                let (t1, t2) = seat.step(&mut running, &info, &w)?;
-                p.done(w.step, &running.monitors())?;
-                st.timing.add(t0, t1, t2);
+                let before = std::mem::replace(&mut st.step, w.step);
+                match seat.step(p, &mut running, &info, &w)? {
+                    Some(stepped) => {
+                        match w.report {
+                            true => p.done(w.step, &running.monitors())?,
+                            false => p.done_quietly(w.step, &running.monitors())?,
+                        }
+                        st.timing.add(t0, &stepped);
+                    }
+                    // Stopped while waiting for the peer: the window was not taken, and the
+                    // queued Stop comes next.
+                    None => st.step = before,
+                }
             }
             Next::Checkpoint(step, dir) => {
                 seat.before_checkpoint(&mut running, &info, step)?;
@@ -511,8 +585,8 @@ struct Loop {
 #[derive(Default)]
 struct Timing {
     steps: u64,
-    /// Blocked waiting for the Step commands after the first (the other participant and the
-    /// orchestrator).
+    /// Blocked waiting for the Step commands after the first, or for the peer's data of a
+    /// window granted ahead (the other participant and the orchestrator).
     wait: Duration,
     /// In the solver's step.
     solve: Duration,
@@ -536,11 +610,13 @@ impl Timing {
         );
     }
 
-    /// Adds one step: the command arrived at `t0`, the solver ran from `t1` to `t2`, the rest
-    /// until now was the exchange.
-    fn add(&mut self, t0: Instant, t1: Instant, t2: Instant) {
-        self.solve += t2 - t1;
-        self.exchange += (t1 - t0) + t2.elapsed();
+    /// Adds one step: the command arrived at `t0`, the participant then blocked for the peer's
+    /// data for `s.waited`, the solver ran from `s.t1` to `s.t2`, the rest until now was the
+    /// exchange.
+    fn add(&mut self, t0: Instant, s: &Stepped) {
+        self.wait += s.waited;
+        self.solve += s.t2 - s.t1;
+        self.exchange += (s.t1 - t0).saturating_sub(s.waited) + s.t2.elapsed();
     }
 }
 
@@ -643,6 +719,8 @@ fn window(c: &Command) -> Result<Window, LoopError> {
         length: c.dt,
         output: c.flags & FLAG_OUTPUT != 0,
         substeps: c.substeps,
+        ahead: c.flags & FLAG_AHEAD != 0,
+        report: c.flags & FLAG_AHEAD == 0 || c.flags & FLAG_REPORT != 0,
     })
 }
 

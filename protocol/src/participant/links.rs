@@ -115,15 +115,27 @@ impl<T: Pod + Payload> ArraySubscriber<T> {
     /// given): anything else (no sample, another step, another run, a wrong count, a non-finite
     /// value) is an error naming the sender ([`check_sample`]).
     pub fn take(&self, step: u64, expected: Option<usize>) -> Result<Received<T>, Error> {
-        let sample = self
+        self.try_take(step, expected)?.ok_or(Error::Missing {
+            topic: self.topic,
+            from: self.from,
+            step,
+        })
+    }
+
+    /// [`ArraySubscriber::take`], except that no sample yet is `None` (the peer has not
+    /// published it yet), not an error.
+    pub fn try_take(
+        &self,
+        step: u64,
+        expected: Option<usize>,
+    ) -> Result<Option<Received<T>>, Error> {
+        let Some(sample) = self
             .reader
             .receive()
             .map_err(|e| e.context(format!("receiving {}", self.topic)))?
-            .ok_or(Error::Missing {
-                topic: self.topic,
-                from: self.from,
-                step,
-            })?;
+        else {
+            return Ok(None);
+        };
         check_sample(
             self.topic,
             self.from,
@@ -133,7 +145,7 @@ impl<T: Pod + Payload> ArraySubscriber<T> {
             sample.header(),
             sample.payload(),
         )?;
-        Ok(Received { sample })
+        Ok(Some(Received { sample }))
     }
 }
 
@@ -254,6 +266,11 @@ impl FemLink {
     pub fn receive_forces(&self, step: u64) -> Result<Received<Vec3>, Error> {
         self.forces.take(step, Some(self.n_nodes))
     }
+
+    /// [`FemLink::receive_forces`], or `None` while the DEM has not published them yet.
+    pub fn try_receive_forces(&self, step: u64) -> Result<Option<Received<Vec3>>, Error> {
+        self.forces.try_take(step, Some(self.n_nodes))
+    }
 }
 
 /// The DEM side's data ports.
@@ -313,6 +330,11 @@ impl DemLink {
     /// Takes the kinematics x_k tagged `step` = k.
     pub fn receive_kinematics(&self, step: u64) -> Result<Received<Kinematics>, Error> {
         self.kinematics.take(step, Some(self.n_nodes))
+    }
+
+    /// [`DemLink::receive_kinematics`], or `None` while the FEM has not published them yet.
+    pub fn try_receive_kinematics(&self, step: u64) -> Result<Option<Received<Kinematics>>, Error> {
+        self.kinematics.try_take(step, Some(self.n_nodes))
     }
 
     /// Publishes the forces of DEM step `step` (one per interface node, N, on the FEM nodes).

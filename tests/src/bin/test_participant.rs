@@ -20,7 +20,7 @@
 //! fail_after_ready = true   # FEM: send Ready, then at once Failed{Internal}, and exit 1 (as an
 //!                           # outside developer's participant did), without publishing kinematics
 //! critical_dt = 1e-3  # reported critical step (default: unlimited)
-//! verify = true       # fill and check array contents (false: bare handshake, for benchmarks)
+//! verify = true       # fill and check array contents, log the order (false: bare handshake, for benchmarks)
 //! constant_force = [0.0, 0.0, -10.0]  # DEM: push every FEM node with this force, log kinematics.csv
 //! ramp_steps = 100    # DEM: ramp that force from zero at step 0 to full at step 100
 //! ```
@@ -178,7 +178,7 @@ fn fem_failing_after_ready(run: &RunId, announce: &Announce, t: &Test) -> anyhow
     let n = t.table.nodes.unwrap_or(10);
     let nodes: Vec<[f64; 3]> = (0..n).map(reference_node).collect();
     link.publish_interface(&nodes, &test_triangles(n))?;
-    p.ready(f64::INFINITY, &["checksum".to_string()])?;
+    p.ready(f64::INFINITY, &["checksum".to_string()], 0)?;
     p.failed(
         c.step,
         FailCode::Internal,
@@ -202,7 +202,7 @@ fn dem_with_wrong_tag(run: &RunId, announce: &Announce, t: &mut Test) -> anyhow:
             Some(CommandKind::Setup) => {
                 let iface = link.receive_interface()?;
                 t.nodes = iface.nodes.len();
-                p.ready(f64::INFINITY, &["checksum".to_string()])?;
+                p.ready(f64::INFINITY, &["checksum".to_string()], 0)?;
             }
             Some(CommandKind::Step) => {
                 let s = StepInfo {
@@ -265,7 +265,11 @@ struct Test {
 impl Test {
     fn begin(&mut self, s: &StepInfo) -> Result<(), SolverError> {
         self.step = s.step;
-        let _ = writeln!(self.log, "begin {} {}", s.step, monotonic_ns());
+        // The order log is for the tests of the handshake's order; a bare benchmark
+        // participant (verify = false) writes nothing per step.
+        if self.verify() {
+            let _ = writeln!(self.log, "begin {} {}", s.step, monotonic_ns());
+        }
         let at = |x: Option<u64>| x == Some(s.step);
         if at(self.table.crash_at) {
             std::process::abort();
@@ -291,7 +295,9 @@ impl Test {
     }
 
     fn end(&mut self, s: &StepInfo) {
-        let _ = writeln!(self.log, "end {} {}", s.step, monotonic_ns());
+        if self.verify() {
+            let _ = writeln!(self.log, "end {} {}", s.step, monotonic_ns());
+        }
     }
 
     fn verify(&self) -> bool {

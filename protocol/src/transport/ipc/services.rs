@@ -18,6 +18,11 @@ use crate::{Command, DataHeader, Error, Status};
 /// Event id that iceoryx2 sends to listeners when it cleans up a dead node of the service.
 pub const DEAD_NODE_EVENT: usize = 200;
 
+/// Receive buffer of the command and status topics: room for the Steps of every window granted
+/// ahead ([`crate::scheme::AHEAD`]), or their Done statuses, and a Stop or Failed
+/// after them.
+pub const MESSAGES_IN_FLIGHT: usize = 32;
+
 /// How long a data publisher keeps retrying into a full receive buffer before giving up. In
 /// lockstep the buffer never fills unless the receiver stopped consuming (hung or dead).
 const BACKPRESSURE_LIMIT: Duration = Duration::from_secs(2);
@@ -73,7 +78,8 @@ impl Node {
     }
 
     /// A command or status topic: small fixed-size samples, one publisher, one subscriber. Safe
-    /// overflow is on: in lockstep at most one sample is in flight, so the buffer can only fill
+    /// overflow is on: at most [`MESSAGES_IN_FLIGHT`] samples are in flight (the Steps of the
+    /// windows granted ahead and their Done statuses, then a Stop), so the buffer can only fill
     /// when the peer stopped reading, and then the sender must not block.
     fn message_service<M: Payload>(
         &self,
@@ -86,7 +92,7 @@ impl Node {
             .publish_subscribe::<M>()
             .max_publishers(1)
             .max_subscribers(1)
-            .subscriber_max_buffer_size(4)
+            .subscriber_max_buffer_size(MESSAGES_IN_FLIGHT)
             .subscriber_max_borrowed_samples(1)
             .history_size(0)
             .enable_safe_overflow(true);
