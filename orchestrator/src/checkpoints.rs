@@ -32,6 +32,9 @@ pub(crate) struct CheckpointPlan<'a> {
     pub keep: usize,
     /// When the last checkpoint was written (or the steps began).
     pub last: Instant,
+    /// A participant that announced in Ready that it cannot checkpoint
+    /// ([`protocol::CAP_NO_CHECKPOINT`]): it is never asked.
+    pub unable: Option<Role>,
 }
 
 /// Why a checkpoint is written; it decides what a refusal means.
@@ -45,10 +48,12 @@ pub(crate) enum Reason {
     Interrupt,
 }
 
-/// A participant answered Checkpoint with Failed{Unsupported}.
+/// A participant answered Checkpoint with Failed{Unsupported}, or announced that it cannot
+/// checkpoint and was not asked (`asked` false).
 pub(crate) struct Refusal {
     pub role: Role,
     pub message: String,
+    pub asked: bool,
 }
 
 impl CheckpointPlan<'_> {
@@ -73,7 +78,15 @@ impl CheckpointPlan<'_> {
         steps: u64,
         reason: Reason,
     ) -> Result<(), RunError> {
-        let Some(r) = self.write(coord, procs, steps)? else {
+        let refusal = match self.unable {
+            Some(role) => Some(Refusal {
+                role,
+                message: "it says so in Ready".into(),
+                asked: false,
+            }),
+            None => self.write(coord, procs, steps)?,
+        };
+        let Some(r) = refusal else {
             return Ok(());
         };
         match reason {
@@ -96,7 +109,8 @@ impl CheckpointPlan<'_> {
                 Ok(())
             }
             Reason::Interrupt => {
-                procs.excused[r.role.index()] = true;
+                // One that refused may exit after its Failed, as the protocol allows.
+                procs.excused[r.role.index()] = r.asked;
                 tracing::warn!(
                     "no checkpoint at the interrupt after {steps} steps: the {} participant cannot checkpoint ({})",
                     r.role,
@@ -169,6 +183,7 @@ impl CheckpointPlan<'_> {
             return Ok(Some(Refusal {
                 role: a.role,
                 message: a.status.message(),
+                asked: true,
             }));
         }
         let meta = CheckpointMeta {

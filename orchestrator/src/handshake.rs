@@ -33,6 +33,14 @@ impl Ready {
             .iter()
             .all(|c| c & protocol::CAP_AHEAD != 0)
     }
+
+    /// The first participant that announced it cannot checkpoint
+    /// ([`protocol::CAP_NO_CHECKPOINT`]), if any.
+    pub fn cannot_checkpoint(&self) -> Option<Role> {
+        Role::ALL
+            .into_iter()
+            .find(|r| self.capabilities[r.index()] & protocol::CAP_NO_CHECKPOINT != 0)
+    }
 }
 
 /// Waits for both Hellos and refuses a participant that speaks another protocol version.

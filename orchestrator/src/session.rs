@@ -250,7 +250,25 @@ fn drive(
             .filter(|p| !p.is_zero()),
         keep: sc.checkpoint_keep,
         last: Instant::now(),
+        unable: ready.cannot_checkpoint(),
     };
+    if let Some(role) = plan.unable {
+        if sc.checkpoint_interval > 0 {
+            return Err(RunError::new(
+                Exit::BadScenario,
+                format!(
+                    "{}: simulation.checkpoint_interval = {}: the {role} participant cannot checkpoint (it says so in Ready); remove the key to run this scenario",
+                    sc.path.display(),
+                    sc.checkpoint_interval
+                ),
+            ));
+        }
+        if plan.period.take().is_some() {
+            tracing::warn!(
+                "no periodic checkpoints in this run: the {role} participant cannot checkpoint (it says so in Ready); a crash or an interrupt cannot be resumed from"
+            );
+        }
+    }
     let schedule = Schedule {
         scheme: sc.scheme,
         dt,

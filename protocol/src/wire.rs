@@ -163,6 +163,13 @@ pub const FLAG_REPORT: u32 = 4;
 /// ([`FLAG_AHEAD`]): it waits for the peer's data itself and wakes the peer directly.
 pub const CAP_AHEAD: u32 = 1;
 
+/// Bit of [`Status::capabilities`] in `Ready`: the participant cannot write checkpoints. The
+/// orchestrator then never sends it Checkpoint: a scenario with `checkpoint_interval` is refused
+/// before the first step, and the run goes without periodic and interrupt checkpoints (PROTOCOL.md
+/// §4, Checkpoint). A participant that does not set it and cannot checkpoint still refuses each
+/// Checkpoint with Failed{Unsupported}.
+pub const CAP_NO_CHECKPOINT: u32 = 2;
+
 /// A command from the orchestrator to one participant (topic `control`).
 #[derive(Debug, Clone, Copy)]
 #[repr(C)]

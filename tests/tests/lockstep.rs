@@ -297,6 +297,70 @@ fn ctrl_c_with_a_participant_that_cannot_checkpoint_exits_130() {
     }
 }
 
+/// A participant that announces in Ready that it cannot checkpoint (capability bit 1) is never
+/// asked: with the default periodic checkpoints (a microsecond's period here, so one would be due
+/// at every boundary) the run goes without them after one warning, and no Checkpoint reaches the
+/// participant; a scenario with `checkpoint_interval` is refused before the first step, naming
+/// the file, the key and the participant (exit 2); a Ctrl-C ends the run as interrupted (exit
+/// 130) without asking for the interrupt's checkpoint, both participants stopped in order.
+#[test]
+fn a_participant_that_announces_it_cannot_checkpoint_is_never_asked() {
+    let r = run(
+        "cannot-period",
+        &scenario(
+            "steps = 30\ndt = 1e-3\ncheckpoint_period = 1e-6",
+            "",
+            "cannot_checkpoint = true",
+        ),
+    );
+    r.assert_code(0);
+    r.assert_message(&[
+        "no periodic checkpoints in this run: the fem participant cannot checkpoint (it says so in Ready)",
+    ]);
+    assert!(!r.out.join("fem/refused.log").exists(), "the FEM was asked");
+    assert_eq!(r.summary_steps(), 30);
+    assert!(r.checkpoints().is_empty());
+    r.assert_clean();
+
+    let r = run(
+        "cannot-interval",
+        &scenario(
+            "steps = 30\ndt = 1e-3\ncheckpoint_interval = 10",
+            "cannot_checkpoint = true",
+            "",
+        ),
+    );
+    r.assert_code(2);
+    r.assert_message(&[
+        "scenario.toml: simulation.checkpoint_interval = 10: the dem participant cannot checkpoint (it says so in Ready); remove the key",
+    ]);
+    assert!(r.order("dem").is_empty(), "a step was taken");
+    r.assert_clean();
+
+    let running = start(
+        "cannot-sigint",
+        &scenario(
+            "steps = 100000\ndt = 1e-3",
+            "work_us = 500",
+            "cannot_checkpoint = true",
+        ),
+    );
+    running.wait_for_lines("dem/order.log", 20, Duration::from_secs(20));
+    // SAFETY: plain syscall on the orchestrator the test started.
+    unsafe { libc::kill(running.child.id() as i32, libc::SIGINT) };
+    let r = running.wait(Duration::from_secs(30));
+    r.assert_code(130);
+    r.assert_message(&[
+        "no checkpoint at the interrupt after",
+        "the fem participant cannot checkpoint (it says so in Ready)",
+    ]);
+    assert!(!r.out.join("fem/refused.log").exists(), "the FEM was asked");
+    assert_eq!(r.read("dem/finished"), "ok");
+    assert_eq!(r.read("fem/finished"), "ok");
+    assert!(r.checkpoints().is_empty());
+    r.assert_clean();
+}
+
 /// Periodic checkpoints (the default safety net) are given up with a warning when a participant
 /// cannot checkpoint, and the run finishes; checkpoints the scenario asks for by step count fail
 /// the run at the first one, naming the participant and the way out.

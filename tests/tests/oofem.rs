@@ -467,12 +467,12 @@ fn oofem_exception_mid_run_fails_the_run_cleanly() {
     r.assert_clean();
 }
 
-/// Checkpoints are not implemented by the OOFEM participant: the first Checkpoint command is
-/// answered with Failed{Unsupported} and a message saying so, and the run stops cleanly with
-/// exit 3 (participant failed). The test participant accepts checkpoints, so the refusal is the
-/// FEM's.
+/// Checkpoints are not implemented by the OOFEM participant, and it says so in Ready: a scenario
+/// that asks for `checkpoint_interval` is refused after setup, before the first step, with exit 2
+/// (bad scenario) naming the scenario file, the key and the FEM; nothing is stepped and the run
+/// folder stays valid.
 #[test]
-fn checkpoint_is_refused_as_unsupported() {
+fn checkpoint_interval_is_refused_before_the_first_step() {
     ensure_venv();
     let mesh = box_mesh([0.3, 0.2, 0.2], [3, 2, 2]);
     let text = scenario(
@@ -485,18 +485,19 @@ fn checkpoint_is_refused_as_unsupported() {
     );
     let r = start_with_files("oofem-ckpt", &text, &[("block.msh", msh22(&mesh))])
         .wait(Duration::from_secs(60));
-    r.assert_code(3);
+    r.assert_code(2);
     r.assert_message(&[
-        "fem participant failed while writing the checkpoint after 2 steps (unsupported)",
-        "checkpoints are not supported by the OOFEM participant",
+        "scenario.toml: simulation.checkpoint_interval = 2: the fem participant cannot checkpoint (it says so in Ready)",
     ]);
+    assert!(r.csv("monitors.csv").rows.is_empty(), "a step was taken");
+    r.assert_folder_valid();
     r.assert_clean();
 }
 
-/// A participant that cannot checkpoint (the OOFEM participant refuses with Failed{Unsupported}
-/// and goes on) runs a scenario with the default periodic checkpoints to the end: the first
-/// refusal gives them up with a warning (here a period of a microsecond makes one due after the
-/// first step), and a Ctrl-C then ends the run as interrupted (exit 130) with both participants
+/// A participant that cannot checkpoint (the OOFEM participant says so in Ready) runs a
+/// scenario with the default periodic checkpoints to the end: they are off for the run, with a
+/// warning (here a period of a microsecond would make one due at every boundary), and a Ctrl-C
+/// then ends the run as interrupted (exit 130) without a checkpoint, with both participants
 /// stopped in order.
 #[test]
 fn a_participant_that_cannot_checkpoint_runs_with_default_checkpoints_and_ctrl_c() {
@@ -517,7 +518,8 @@ fn a_participant_that_cannot_checkpoint_runs_with_default_checkpoints_and_ctrl_c
     .wait(Duration::from_secs(120));
     r.assert_code(0);
     assert!(
-        r.stderr.contains("the fem participant cannot checkpoint"),
+        r.stderr
+            .contains("the fem participant cannot checkpoint (it says so in Ready)"),
         "{}",
         r.stderr
     );

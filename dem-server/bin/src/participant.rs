@@ -141,6 +141,7 @@ impl DemSolver for DemParticipant {
         let setup = DemSetup {
             critical_dt: scene.critical_dt(),
             monitor_names: MONITORS.iter().map(|s| s.to_string()).collect(),
+            can_checkpoint: true,
         };
         tracing::info!(
             stones = scene.bodies.len(),

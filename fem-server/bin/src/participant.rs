@@ -107,6 +107,7 @@ impl FemSolver for FemParticipant {
             triangles: iface.triangles,
             critical_dt: model.critical_dt(),
             monitor_names: monitor_names(&cfg.output),
+            can_checkpoint: true,
         };
         let monitor_nodes = cfg
             .output

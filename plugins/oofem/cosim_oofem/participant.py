@@ -137,7 +137,8 @@ class FemParticipant:
         print(f"oofem-participant: {len(self.model.nodes)} nodes, {len(self.model.tets)} tets, "
               f"{len(iface.mesh_nodes)} interface nodes, critical dt {crit:.6e} s", file=sys.stderr, flush=True)
         self.ports.send_status(wire.READY, step=c.step, critical_dt=crit, message=",".join(self.monitors.names),
-                               n_names=len(self.monitors.names), capabilities=wire.CAP_AHEAD)
+                               n_names=len(self.monitors.names),
+                               capabilities=wire.CAP_AHEAD | wire.CAP_NO_CHECKPOINT)
 
     def do_step(self, c):
         """One coupling window n: forces, ``c.substeps`` OOFEM steps of dt / substeps under those

@@ -44,6 +44,7 @@ FLAG_REPORT = 4  # with FLAG_AHEAD: notify the orchestrator after this window's 
 
 # Status.capabilities bits (in Ready)
 CAP_AHEAD = 1    # takes windows granted ahead
+CAP_NO_CHECKPOINT = 2  # cannot write checkpoints: never asked (PROTOCOL.md §4, Checkpoint)
 
 
 class FailCode:

@@ -10,8 +10,8 @@ use crate::participant::connection::{Announce, Awaited, Participant};
 use crate::participant::links::{DemLink, FemLink, Interface};
 use crate::scheme;
 use crate::{
-    CAP_AHEAD, Command, CommandKind, Error, FLAG_AHEAD, FLAG_OUTPUT, FLAG_REPORT, FailCode,
-    Kinematics, PROTOCOL_VERSION, Role, RunId, Scheme, Vec3,
+    CAP_AHEAD, CAP_NO_CHECKPOINT, Command, CommandKind, Error, FLAG_AHEAD, FLAG_OUTPUT,
+    FLAG_REPORT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId, Scheme, Vec3,
 };
 
 /// What Setup tells a participant.
@@ -147,6 +147,10 @@ pub struct FemSetup {
     pub critical_dt: f64,
     /// Names of the monitor values [`Running::monitors`] returns.
     pub monitor_names: Vec<String>,
+    /// Whether [`Running::checkpoint`] can write checkpoints. False is announced in Ready
+    /// ([`crate::CAP_NO_CHECKPOINT`]): the orchestrator then never asks, refuses a scenario that
+    /// requires checkpoints, and runs without the periodic ones.
+    pub can_checkpoint: bool,
 }
 
 /// The limits a DEM solver reports at setup.
@@ -156,6 +160,15 @@ pub struct DemSetup {
     pub critical_dt: f64,
     /// Names of the monitor values [`Running::monitors`] returns.
     pub monitor_names: Vec<String>,
+    /// Whether [`Running::checkpoint`] can write checkpoints (see [`FemSetup::can_checkpoint`]).
+    pub can_checkpoint: bool,
+}
+
+/// What a participant reports in Ready.
+struct ReadyInfo {
+    critical_dt: f64,
+    monitor_names: Vec<String>,
+    can_checkpoint: bool,
 }
 
 /// A FEM solver before Setup: its configuration. Setup builds (or restores) the model and
@@ -274,8 +287,8 @@ pub fn run_dem<S: DemSolver>(
 trait Seat {
     type Running: Running;
     /// The Setup exchange around the solver's setup; returns the running solver and what Ready
-    /// reports (critical step, monitor names).
-    fn setup(&mut self, info: &SetupInfo) -> Result<(Self::Running, f64, Vec<String>), LoopError>;
+    /// reports (critical step, monitor names, whether it can checkpoint).
+    fn setup(&mut self, info: &SetupInfo) -> Result<(Self::Running, ReadyInfo), LoopError>;
     /// One window: take the peer's data, step the solver through the window's sub-steps,
     /// publish this role's data. Returns when the solver started and ended (for the timing), or
     /// `None` if a Stop came while waiting for the peer's data (a window granted ahead).
@@ -308,7 +321,7 @@ struct FemSeat<'a, S> {
 impl<S: FemSolver> Seat for FemSeat<'_, S> {
     type Running = S::Running;
 
-    fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, f64, Vec<String>), LoopError> {
+    fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, ReadyInfo), LoopError> {
         let (setup, running) = self.solver.setup(info)?;
         self.link
             .publish_interface(&setup.nodes, &setup.triangles)?;
@@ -316,7 +329,12 @@ impl<S: FemSolver> Seat for FemSeat<'_, S> {
             .publish_kinematics(info.first_step, info.start_time, |o| {
                 running.kinematics(Kinematics::as_pairs_mut(o))
             })?;
-        Ok((running, setup.critical_dt, setup.monitor_names))
+        let ready = ReadyInfo {
+            critical_dt: setup.critical_dt,
+            monitor_names: setup.monitor_names,
+            can_checkpoint: setup.can_checkpoint,
+        };
+        Ok((running, ready))
     }
 
     fn step(
@@ -394,10 +412,15 @@ struct DemSeat<'a, S> {
 impl<S: DemSolver> Seat for DemSeat<'_, S> {
     type Running = S::Running;
 
-    fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, f64, Vec<String>), LoopError> {
+    fn setup(&mut self, info: &SetupInfo) -> Result<(S::Running, ReadyInfo), LoopError> {
         let interface = self.link.receive_interface()?;
         let (setup, running) = self.solver.setup(info, &interface)?;
-        Ok((running, setup.critical_dt, setup.monitor_names))
+        let ready = ReadyInfo {
+            critical_dt: setup.critical_dt,
+            monitor_names: setup.monitor_names,
+            can_checkpoint: setup.can_checkpoint,
+        };
+        Ok((running, ready))
     }
 
     fn step(
@@ -521,8 +544,12 @@ fn participant_loop<S: Seat>(
         Next::Setup(c) => {
             let info = setup_info(p, &c)?;
             st.step = info.first_step;
-            let (running, critical_dt, monitor_names) = seat.setup(&info)?;
-            p.ready(critical_dt, &monitor_names, CAP_AHEAD)?;
+            let (running, ready) = seat.setup(&info)?;
+            let capabilities = match ready.can_checkpoint {
+                true => CAP_AHEAD,
+                false => CAP_AHEAD | CAP_NO_CHECKPOINT,
+            };
+            p.ready(ready.critical_dt, &ready.monitor_names, capabilities)?;
             (info, running)
         }
         Next::Stop => {

@@ -17,6 +17,7 @@
 //! announce_version = 999  # announce another protocol version in Hello
 //! refuse_checkpoint = true  # answer every Checkpoint with Failed{Unsupported} and go on
 //! exit_after_refusing = true  # with refuse_checkpoint: exit 1 at the next Stop, unanswered
+//! cannot_checkpoint = true  # announce in Ready that it cannot checkpoint (and refuse if asked)
 //! fail_after_ready = true   # FEM: send Ready, then at once Failed{Internal}, and exit 1 (as an
 //!                           # outside developer's participant did), without publishing kinematics
 //! critical_dt = 1e-3  # reported critical step (default: unlimited)
@@ -62,6 +63,9 @@ struct Table {
     /// Answer every Checkpoint with Failed{Unsupported} (and go on), as a participant that cannot
     /// checkpoint does.
     refuse_checkpoint: Option<bool>,
+    /// Announce in Ready that it cannot checkpoint (PROTOCOL.md capability bit 1), and refuse
+    /// any Checkpoint that comes all the same as `refuse_checkpoint` does.
+    cannot_checkpoint: Option<bool>,
     /// With `refuse_checkpoint`: after a refusal, exit 1 at Stop without answering it (as a
     /// participant that exits after any Failed would be gone by then).
     exit_after_refusing: Option<bool>,
@@ -371,7 +375,8 @@ impl Running for Test {
     }
 
     fn checkpoint(&mut self, step: u64, dir: &Path) -> Result<(), SolverError> {
-        if self.table.refuse_checkpoint == Some(true) {
+        if self.table.refuse_checkpoint == Some(true) || self.table.cannot_checkpoint == Some(true)
+        {
             // One line per refusal, so that tests can count the Checkpoint commands.
             let mut f = std::fs::OpenOptions::new()
                 .create(true)
@@ -416,6 +421,7 @@ impl FemSolver for Unset {
             triangles,
             critical_dt: t.table.critical_dt.unwrap_or(f64::INFINITY),
             monitor_names: vec!["checksum".into(), "step".into()],
+            can_checkpoint: t.table.cannot_checkpoint != Some(true),
         };
         Ok((setup, t))
     }
@@ -529,6 +535,7 @@ impl DemSolver for Unset {
         let setup = DemSetup {
             critical_dt: t.table.critical_dt.unwrap_or(f64::INFINITY),
             monitor_names: vec!["checksum".into()],
+            can_checkpoint: t.table.cannot_checkpoint != Some(true),
         };
         Ok((setup, t))
     }
