@@ -39,11 +39,17 @@ pub(crate) fn log_tail(log: &Path, n: usize) -> String {
     format!("; last lines of {}:\n  {tail}", log.display())
 }
 
-/// Maps a wait failure to the user's message and exit code.
+/// Maps a wait failure to the user's message and exit code; a wait that a Ctrl-C cut short is
+/// the interrupt.
 fn wait_error(e: WaitError, procs: &Procs, phase: &str) -> RunError {
     if procs.interrupted {
         return RunError::new(Exit::Interrupted, format!("interrupted {phase}"));
     }
+    fault_error(e, procs, phase)
+}
+
+/// Maps a wait failure (a hang, a death, a transport error) to the user's message and exit code.
+fn fault_error(e: WaitError, procs: &Procs, phase: &str) -> RunError {
     match e {
         WaitError::Timeout { role, waited } => RunError::new(
             Exit::Hung,
@@ -356,7 +362,8 @@ fn run_ahead(
         }
         let n = done_steps;
         let phase = format!("at step {n}");
-        // A Ctrl-C during the wait only stops the grants: the windows in flight finish.
+        // A Ctrl-C during the wait only stops the grants: the windows in flight finish, and a
+        // failure meanwhile is reported as what it is.
         let mut watch = |role: Role| {
             if signals::interrupted() {
                 procs.interrupted = true;
@@ -365,7 +372,7 @@ fn run_ahead(
         };
         let mut statuses = coord
             .wait(&Role::ALL, s.timeout, &mut watch)
-            .map_err(|e| wait_error(e, procs, &phase))?;
+            .map_err(|e| fault_error(e, procs, &phase))?;
         for r in &statuses {
             expect(r, StatusKind::Done, Some(n), &phase)?;
         }
