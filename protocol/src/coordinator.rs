@@ -179,9 +179,9 @@ impl Coordinator {
                     waited: start.elapsed(),
                 });
             }
-            self.listener
-                .wait(left.min(WATCH_SLICE))
-                .map_err(|e| e.context("waiting for status"))?;
+            // Liveness only right after a pass over the buffers: a participant that sent its
+            // statuses and then exited is judged by them first (the Dones of windows granted
+            // ahead come without a notification, so they may have arrived during the last wait).
             if last_watch.elapsed() >= WATCH_SLICE {
                 last_watch = Instant::now();
                 for &role in roles {
@@ -190,6 +190,9 @@ impl Coordinator {
                     }
                 }
             }
+            self.listener
+                .wait(left.min(WATCH_SLICE))
+                .map_err(|e| e.context("waiting for status"))?;
         }
     }
 
