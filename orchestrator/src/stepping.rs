@@ -201,11 +201,17 @@ impl Schedule {
         step
     }
 
-    /// Sends the Step command of window `n` to `role`, with that role's sub-steps.
-    fn send(&self, n: u64, role: Role, coord: &Coordinator) -> Result<(), RunError> {
+    /// The Step command of window `n` for `role`: [`Schedule::command`] with that role's
+    /// sub-steps.
+    fn command_for(&self, n: u64, role: Role) -> Command {
         let mut step = self.command(n);
         step.substeps = self.substeps[role.index()];
-        coord.send(role, step).map_err(|e| {
+        step
+    }
+
+    /// Sends the Step command of window `n` to `role`.
+    fn send(&self, n: u64, role: Role, coord: &Coordinator) -> Result<(), RunError> {
+        coord.send(role, self.command_for(n, role)).map_err(|e| {
             RunError::new(
                 Exit::Internal,
                 format!("cannot send step {n} to {role}: {e}"),
@@ -401,8 +407,7 @@ fn grant(s: &Schedule, windows: Range<u64>, coord: &Coordinator) -> Result<(), R
         let cmds: Vec<Command> = windows
             .clone()
             .map(|n| {
-                let mut c = s.command(n);
-                c.substeps = s.substeps[role.index()];
+                let mut c = s.command_for(n, role);
                 if scheme::ahead_reports(n, last) {
                     c.flags |= FLAG_REPORT;
                 }
