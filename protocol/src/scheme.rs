@@ -1,7 +1,7 @@
 //! The coupling schemes' rules (PROTOCOL.md §4): which data of which step each side uses, and in
 //! which order the orchestrator grants a step. The participant loop ([`crate::participant::driver`]) and the
 //! orchestrator's stepping follow these functions; the Python participants mirror them
-//! (`plugins/oofem/cosim_oofem/participant.py`).
+//! (`plugins/python/cosim_kit/participant.py`).
 //!
 //! Time levels: the FEM's kinematics tagged k are x_k, v_k at t_k (published at Setup for the
 //! first step, then after each FEM step k - 1); the DEM's forces tagged n are those of DEM step n

@@ -43,17 +43,18 @@ Keys of this participant only::
     inject_failure_at = 7        # testing aid: make OOFEM's force assembly raise at this step
 """
 
-import math
 import os
-import re
-import tomllib
 from dataclasses import dataclass, field
+
+from cosim_kit.errors import ConfigError
+from cosim_kit.table import (boolean as _boolean, check_keys as _check_keys, integer as _int,
+                             list_of_tables as _list_of_tables, number as _number, string as _string,
+                             table as _table, vec3 as _vec3)
+from cosim_kit import table as kit_table
 
 from . import timefn
 
-
-class ConfigError(Exception):
-    """An invalid ``[fem]`` table; the message names the file, the line when known, and the key."""
+__all__ = ["ConfigError", "FemConfig", "load"]
 
 
 @dataclass
@@ -133,126 +134,8 @@ _TOP_KEYS = {
 }
 
 
-class _Ctx:
-    """Error helper that knows the file text, to point at the line of a key."""
-
-    def __init__(self, path, text):
-        self.path = path
-        self.lines = text.splitlines()
-
-    def line_of(self, key):
-        """Best-effort line number of the last path component of ``key`` inside [fem]. For a key
-        in an array entry (``fem.surface_loads[1].function``) the entries are assumed one per
-        line (or one ``[[fem.x]]`` table each): the leaf is looked for from the array's entry on."""
-        m = re.match(r"fem\.(\w+)\[(\d+)\]\.", key)
-        if m:
-            line = self._line_in_array(m.group(1), int(m.group(2)), self._leaf(key))
-            if line:
-                return line
-        return self._first_line(self._leaf(key))
-
-    @staticmethod
-    def _leaf(key):
-        leaf = re.split(r"[.\[]", key.replace("fem.", "", 1))[-1].rstrip("]")
-        if not leaf or leaf.isdigit():
-            leaf = key.split(".")[1] if "." in key else key
-        return leaf
-
-    def _first_line(self, leaf, start=0, stop=None, nth=0):
-        """The line (1-based) of the ``nth`` (0-based) ``leaf =`` (or ``[fem.leaf]``) in [fem],
-        among lines start+1 .. stop."""
-        in_fem = False
-        pat = re.compile(r"(^|[\s{,])" + re.escape(leaf) + r"\s*=")
-        for i, s in enumerate(self.lines, 1):
-            t = s.strip()
-            if t.startswith("["):
-                in_fem = bool(re.match(r"\[\[?\s*fem(\s*\]|\.)", t))
-                if i > start and in_fem and re.match(r"\[\[?\s*fem\." + re.escape(leaf) + r"\s*\]", t):
-                    if nth == 0:
-                        return i
-                    nth -= 1
-                continue
-            if (stop is None or i <= stop) and i > start and in_fem and pat.search(s):
-                if nth == 0:
-                    return i
-                nth -= 1
-        return None
-
-    def _line_in_array(self, top, index, leaf):
-        first = self._first_line(top)
-        if first is None:
-            return None
-        if self.lines[first - 1].strip().startswith("["):  # [[fem.top]] tables: the index-th one
-            entry = self._first_line(top, nth=index)
-            return self._first_line(leaf, start=entry) if entry else None
-        pat = re.compile(r"(^|[\s{,])" + re.escape(leaf) + r"\s*=")
-        for i in range(first - 1, len(self.lines)):
-            s = self.lines[i]
-            if i == first - 1:
-                s = s.split("=", 1)[1]
-            elif s.strip().startswith("["):
-                break
-            n = len(pat.findall(s))
-            if n > index:
-                return i + 1
-            index -= n
-        return None
-
-    def error(self, key, what):
-        line = self.line_of(key)
-        where = f"{self.path}:{line}" if line else self.path
-        return ConfigError(f"{where}: {key}: {what}")
-
-
 def _unsupported(ctx, key, what):
     return ctx.error(key, f"{what} is not supported by the OOFEM participant")
-
-
-def _table(ctx, v, key):
-    if not isinstance(v, dict):
-        raise ctx.error(key, f"must be a table, got {type(v).__name__}")
-    return v
-
-
-def _check_keys(ctx, t, allowed, key):
-    for k in t:
-        if k not in allowed:
-            raise ctx.error(f"{key}.{k}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
-
-
-def _number(ctx, v, key, lo=None, hi=None, lo_open=False, hi_open=False):
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise ctx.error(key, f"must be a finite number, got {v!r}")
-    v = float(v)
-    if lo is not None and (v < lo or (lo_open and v == lo)):
-        raise ctx.error(key, f"must be {'>' if lo_open else '>='} {lo}, got {v}")
-    if hi is not None and (v > hi or (hi_open and v == hi)):
-        raise ctx.error(key, f"must be {'<' if hi_open else '<='} {hi}, got {v}")
-    return v
-
-
-def _vec3(ctx, v, key):
-    if not isinstance(v, list) or len(v) != 3:
-        raise ctx.error(key, f"must be an array of 3 numbers, got {v!r}")
-    return [_number(ctx, x, f"{key}[{i}]") for i, x in enumerate(v)]
-
-
-def _string(ctx, v, key):
-    if not isinstance(v, str) or not v:
-        raise ctx.error(key, f"must be a non-empty string, got {v!r}")
-    return v
-
-
-def _list_of_tables(ctx, v, key):
-    if not isinstance(v, list):
-        raise ctx.error(key, "must be an array of tables")
-    return [_table(ctx, x, f"{key}[{i}]") for i, x in enumerate(v)]
-
-
-def _int(ctx, v, key, lo):
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ctx.error(key, f"must be an integer >= {lo}, got {v!r}")
-    return v
 
 
 def _time_function(ctx, f, key):
@@ -328,9 +211,7 @@ def _mesh(ctx, mesh, base, cfg_args):
         _check_keys(ctx, mesh, {"kind", "size", "half"}, "fem.mesh")
         if "size" not in mesh:
             raise ctx.error("fem.mesh.size", "missing required key")
-        half = mesh.get("half", False)
-        if not isinstance(half, bool):
-            raise ctx.error("fem.mesh.half", f"must be true or false, got {half!r}")
+        half = _boolean(ctx, mesh.get("half", False), "fem.mesh.half")
         src = {"kind": "sleeper", "size": _number(ctx, mesh["size"], "fem.mesh.size", lo=0.0, lo_open=True),
                "half": half}
     else:
@@ -342,20 +223,7 @@ def _mesh(ctx, mesh, base, cfg_args):
 def load(path):
     """Reads and validates the ``[fem]`` table of the scenario file at ``path``."""
     path = os.path.abspath(path)
-    try:
-        with open(path, "rb") as fh:
-            raw = fh.read()
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read: {e}") from e
-    text = raw.decode("utf-8", "replace")
-    try:
-        doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ConfigError(f"{path}: {e}") from e
-    ctx = _Ctx(path, text)
-    if "fem" not in doc:
-        raise ConfigError(f"{path}: missing [fem] table")
-    t = _table(ctx, doc["fem"], "fem")
+    t, ctx, _doc = kit_table.load(path, "fem")
     _check_keys(ctx, t, _TOP_KEYS, "fem")
     base = os.path.dirname(path)
 
@@ -418,9 +286,7 @@ def load(path):
             if k not in ld:
                 raise ctx.error(f"{key}.{k}", "missing required key")
         function = _time_function(ctx, ld["function"], f"{key}.function") if "function" in ld else timefn.Constant()
-        total = ld.get("total", False)
-        if not isinstance(total, bool):
-            raise ctx.error(f"{key}.total", f"must be true or false, got {total!r}")
+        total = _boolean(ctx, ld.get("total", False), f"{key}.total")
         force = _vec3(ctx, ld["force"], f"{key}.force")
         cfg.loads.append(LoadSpec(_string(ctx, ld["set"], f"{key}.set"), force, total, key, function))
 

@@ -7,7 +7,7 @@ energy (J) ``kinetic`` = sum of m v^2 / 2 with the half-step velocities, and the
 (N: the nodal and surface loads alone at t_{n+1}) ``load_x, load_y, load_z``; at most 16, the
 rest dropped (as the Rust FEM does)."""
 
-from .wire import MAX_MONITORS
+from cosim_kit.wire import MAX_MONITORS
 
 
 class Monitors:

@@ -1,4 +1,5 @@
-"""The FEM participant's iceoryx2 ports (PROTOCOL.md §2, §4, §5), on the Python binding 0.10.0.
+"""A participant's iceoryx2 ports (PROTOCOL.md §2, §4, §5), on the Python binding 0.10.0, for
+either role: :class:`FemPorts` and :class:`DemPorts`.
 
 The orchestrator creates every service; this module only opens them (default QoS, which an open
 does not check) and creates the ports: subscribers first (control and the role's data), then the
@@ -22,22 +23,21 @@ import numpy as np
 import iceoryx2 as iox2
 
 from . import wire
+from .errors import OrchestratorGone, ParticipantError
 from .wire import FailCode
 
 LIVENESS_SLICE_S = 0.25
 
 
-class ProtocolFailure(Exception):
-    """A failure to report as Failed{code, step, message}."""
-
-    def __init__(self, code, message, step=None):
-        super().__init__(message)
-        self.code = code
-        self.step = step
-
-
-class OrchestratorGone(Exception):
-    """The orchestrator's process or iceoryx2 node is gone: exit without reporting."""
+def check_interface(n, triangles):
+    """Refuses (code 9) an interface whose triangles ((T, 3) integers) refer to a node >= ``n``,
+    with the Rust side's message (protocol/src/receipt.rs::check_interface)."""
+    t = np.asarray(triangles).reshape(-1)
+    bad = np.flatnonzero(t >= n)
+    if len(bad):
+        raise ParticipantError(code=FailCode.PROTOCOL,
+                               message=f"protocol violation: interface triangle refers to node {int(t[bad[0]])}, "
+                                       f"but the interface has only {n} nodes")
 
 
 def _name(s):
@@ -119,7 +119,7 @@ class Ports:
     # ---- commands -----------------------------------------------------------------------
 
     def next_command(self):
-        """Blocks until the next command (a copy); raises OrchestratorGone or ProtocolFailure.
+        """Blocks until the next command (a copy); raises OrchestratorGone or ParticipantError.
         Commands taken while waiting for the peer's data (``wait_for_peer``) come first."""
         if self.pending:
             return self.pending.popleft()
@@ -172,11 +172,11 @@ class Ports:
         ctypes.memmove(ctypes.byref(c), sample.payload_ptr, ctypes.sizeof(c))
         sample.delete()
         if c.kind not in wire.COMMAND_NAMES:
-            raise ProtocolFailure(FailCode.PROTOCOL, f"protocol violation: unknown command kind {c.kind}")
+            raise ParticipantError(code=FailCode.PROTOCOL, message=f"protocol violation: unknown command kind {c.kind}")
         if c.run_tag != self.tag:
-            raise ProtocolFailure(
-                FailCode.PROTOCOL,
-                f"protocol violation: command for another run (tag {c.run_tag:#x}, expected {self.tag:#x})")
+            raise ParticipantError(
+                code=FailCode.PROTOCOL,
+                message=f"protocol violation: command for another run (tag {c.run_tag:#x}, expected {self.tag:#x})")
         return c
 
     def check_orchestrator(self):
@@ -218,55 +218,64 @@ class Ports:
         h = s.user_header().contents
         h.run_tag, h.step, h.time, h.count = self.tag, step, t, n
         data = np.ascontiguousarray(array)
-        assert data.nbytes == n * ctypes.sizeof(ctype)
+        if data.nbytes != n * ctypes.sizeof(ctype):
+            raise ParticipantError(code=FailCode.INTERNAL,
+                                   message=f"{n} elements of {ctype.type_name()} expected, got an array of "
+                                           f"{data.nbytes} bytes of shape {data.shape}")
         ctypes.memmove(s.payload_ptr, data.ctypes.data, data.nbytes)
         s.assume_init().send()
 
-    def _take(self, sub, topic, sender, step, width, expected, required=True):
-        """The next sample of ``sub`` (elements of ``width`` f64) as an (n, width) numpy copy,
-        checked as the Rust side checks it: present, this run's tag, tagged ``step``, header count
-        = slice length = ``expected``, every value finite. Raises ProtocolFailure with the
-        matching code. Without ``required`` (waiting for a window granted ahead), no sample yet
-        is None."""
+    def _take(self, sub, topic, sender, step, width, expected, required=True, dtype=ctypes.c_double):
+        """The next sample of ``sub`` (elements of ``width`` values of ``dtype``) as an
+        (n, width) numpy copy, checked as the Rust side checks it (protocol/src/receipt.rs):
+        present, this run's tag, tagged ``step``, header count = slice length, = ``expected``
+        unless that is None, every value finite (floating point only). Raises
+        ParticipantError with the matching code. Without ``required`` (waiting for a window
+        granted ahead), no sample yet is None."""
         sample = sub.receive()
         if sample is None and not required:
             return None
         if sample is None:
-            raise ProtocolFailure(FailCode.MISSING_DATA,
-                                  f"no {topic} sample from {sender} for step {step} (the protocol guarantees it is there)")
+            raise ParticipantError(code=FailCode.MISSING_DATA,
+                                   message=f"no {topic} sample from {sender} for step {step} "
+                                           f"(the protocol guarantees it is there)")
         try:
             h = sample.user_header().contents
             n_sent = sample.header.number_of_elements  # not payload().len(): bytes in 0.10.0
             if h.run_tag != self.tag:
-                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} belongs to another run "
-                                                           f"(run tag {h.run_tag:#x}, expected {self.tag:#x})")
+                raise ParticipantError(code=FailCode.WRONG_STEP,
+                                       message=f"{topic} sample from {sender} belongs to another run "
+                                               f"(run tag {h.run_tag:#x}, expected {self.tag:#x})")
             if h.step != step:
-                raise ProtocolFailure(FailCode.WRONG_STEP,
-                                      f"{topic} sample from {sender} is tagged step {h.step}, expected step {step}")
+                raise ParticipantError(code=FailCode.WRONG_STEP,
+                                       message=f"{topic} sample from {sender} is tagged step {h.step}, "
+                                               f"expected step {step}")
+            what = "" if expected is None else f"; {expected} expected (one per interface node)"
             if h.count != n_sent:
-                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: the header's "
-                                                           f"count is {h.count}, but the payload holds {n_sent} "
-                                                           f"elements; {expected} expected (one per interface node)")
-            if n_sent != expected:
-                raise ProtocolFailure(FailCode.WRONG_STEP, f"{topic} sample from {sender} for step {step}: "
-                                                           f"{n_sent} elements, expected {expected} "
-                                                           f"(one per interface node)")
-            buf = (ctypes.c_double * (width * n_sent)).from_address(sample.payload_ptr)
+                raise ParticipantError(code=FailCode.WRONG_STEP,
+                                       message=f"{topic} sample from {sender} for step {step}: the header's "
+                                               f"count is {h.count}, but the payload holds {n_sent} elements{what}")
+            if expected is not None and n_sent != expected:
+                raise ParticipantError(code=FailCode.WRONG_STEP,
+                                       message=f"{topic} sample from {sender} for step {step}: "
+                                               f"{n_sent} elements, expected {expected} (one per interface node)")
+            buf = (dtype * (width * n_sent)).from_address(sample.payload_ptr)
             a = np.ctypeslib.as_array(buf).reshape(n_sent, width).copy()
         finally:
             sample.delete()
-        bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
-        if len(bad):
-            i = int(bad[0])
-            v = a[i][~np.isfinite(a[i])][0]
-            raise ProtocolFailure(FailCode.NON_FINITE,
-                                  f"{topic} from {sender} for step {step}: element {i} is not finite ({v})")
+        if dtype is ctypes.c_double:
+            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
+            if len(bad):
+                i = int(bad[0])
+                v = a[i][~np.isfinite(a[i])][0]
+                raise ParticipantError(code=FailCode.NON_FINITE,
+                                       message=f"{topic} from {sender} for step {step}: element {i} is not finite ({v})")
         return a
 
     def close(self):
         """Releases every port, then the node."""
-        for name in ("kin_pub", "tris_pub", "nodes_pub", "peer_notifier", "status_notifier", "status",
-                     "forces", "control_listener", "control"):
+        for name in ("kin_pub", "tris_pub", "nodes_pub", "forces_pub", "peer_notifier", "status_notifier", "status",
+                     "forces", "kin", "tris", "nodes", "control_listener", "control"):
             p = getattr(self, name, None)
             if p is not None:
                 p.delete()
@@ -290,9 +299,7 @@ class FemPorts(Ports):
     def publish_interface(self, coords, triangles):
         """Interface nodes (m, (n, 3)) and triangles ((T, 3) uint32), both tagged step 0, time 0."""
         n = len(coords)
-        if triangles.size and int(triangles.max()) >= n:
-            raise ProtocolFailure(FailCode.PROTOCOL, f"interface triangle refers to node {int(triangles.max())}, "
-                                                     f"but there are only {n} nodes")
+        check_interface(n, triangles)
         self.nodes_pub = self._publisher(self.nodes_svc, n)
         self.tris_pub = self._publisher(self.tris_svc, len(triangles))
         self._publish(self.nodes_pub, 0, 0.0, np.asarray(coords, dtype=np.float64), wire.Vec3)
@@ -310,3 +317,38 @@ class FemPorts(Ports):
         published yet."""
         return self._take(self.forces, "forces", "dem", step, 3, self.n_nodes, required)
 
+
+class DemPorts(Ports):
+    """The DEM role: subscribes to the interface and the kinematics, publishes the forces."""
+
+    def __init__(self, run_id):
+        self.forces_pub = None
+        super().__init__(run_id, wire.ROLE_DEM)
+
+    def _data_subscribers(self):
+        self.nodes = self.nodes_svc.subscriber_builder().create()
+        self.tris = self.tris_svc.subscriber_builder().create()
+        self.kin = self.kin_svc.subscriber_builder().create()
+
+    def receive_interface(self):
+        """The interface the FEM published at its Setup: reference node coordinates (m, (N, 3))
+        and triangles ((T, 3) uint32, every index < N, else code 9), both tagged step 0."""
+        coords = self._take(self.nodes, "interface/nodes", "fem", 0, 3, None)
+        tris = self._take(self.tris, "interface/triangles", "fem", 0, 3, None, dtype=ctypes.c_uint32)
+        n = len(coords)
+        check_interface(n, tris)
+        self.n_nodes = n
+        self.forces_pub = self._publisher(self.forces_svc, n)
+        return coords, tris.astype(np.uint32)
+
+    def receive_kinematics(self, step, required=True):
+        """(positions (m), velocities (m/s)), each (N, 3), of the kinematics tagged ``step``;
+        None if not ``required`` and not published yet."""
+        a = self._take(self.kin, "kinematics", "fem", step, 6, self.n_nodes, required)
+        if a is None:
+            return None
+        return a[:, :3].copy(), a[:, 3:].copy()
+
+    def publish_forces(self, step, t, forces):
+        """The nodal forces on the FEM (N, (N, 3)) tagged ``step`` = n at time t_n (s)."""
+        self._publish(self.forces_pub, step, t, np.asarray(forces, dtype=np.float64), wire.Vec3)

@@ -37,6 +37,24 @@ def fem_forces_step(scheme, step, first_step):
     return step - 1 if step > first_step else None
 
 
+def fem_forces_at_checkpoint(scheme, step, first_step):
+    """The step whose DEM forces the FEM takes in before it writes Checkpoint{step}, or None.
+
+    As protocol/src/scheme.rs::fem_forces_at_checkpoint: in the parallel scheme the forces of
+    step - 1 are in flight and belong to the checkpoint's state; in serial nothing is.
+    """
+    if scheme == SERIAL:
+        return None
+    return fem_forces_step(scheme, step, first_step)
+
+
+def substep(time, window, substeps, i):
+    """(start time, length) of sub-step ``i`` of ``substeps`` equal ones of the window
+    [time, time + window] (s), as protocol/src/scheme.rs::substep."""
+    h = window / substeps
+    return time + i * h, h
+
+
 # Step flags
 FLAG_OUTPUT = 1
 FLAG_AHEAD = 2   # the window is granted ahead: wait for the peer's data, wake the peer (PROTOCOL.md §4)
