@@ -6,6 +6,11 @@
 //! round is one serial coupled step: Step to DEM, Done, Step to FEM, Done. All FEM participants
 //! do the same work per step (one explicit step, interface kinematics, monitors).
 //!
+//! Group `dem_seat_resting_cube`: the DEM seat's cost per coupled step, our `dem-server` against
+//! YADE (plugins/yade, on the kit), with our `fem-server` in the FEM seat: drop-on-block's cube set
+//! down on the block (1 µm above it, Cundall damping 0.3), so that every round has the same
+//! contacts: the cube's face on the 8 triangles under it.
+//!
 //! Group `kit_overhead`: the Python kit's own cost per coupled step. The FEM seat computes
 //! nothing, once as the Rust test participant (`verify = false`) and once as a kit participant
 //! (tests/python/idle_fem.py); both publish 25 nodes per step.
@@ -109,5 +114,35 @@ fn fem_seat(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, fem_seat);
+fn dem_seat(c: &mut Criterion) {
+    let stones = tempfile::tempdir().expect("tempdir");
+    let stone = std::fs::read_to_string(repo("scenarios/drop-on-block-stone.json"))
+        .expect("read the stone")
+        .replace("[0.1, 0.1, 0.23]", "[0.1, 0.1, 0.225001]")
+        .replace("[0.0, 0.0, -1.0]", "[0.0, 0.0, 0.0]");
+    let stone_path = stones.path().join("stone.json");
+    std::fs::write(&stone_path, stone).expect("write the stone");
+    let config = format!(
+        "[dem]\ndamping = 0.3\nstones_file = \"stone.json\"\n[[dem.materials]]\nname = \"stone\"\nkn = 1e10\n\
+         ks_ratio = 1e-3\nfriction_angle = 0.5\ndensity = 2600.0\nrestitution = 0.3\n{}",
+        &BOX[BOX.find("[fem]").expect("[fem] in BOX")..]
+    );
+    let bin = Path::new(env!("CARGO_BIN_EXE_test-participant"));
+    let ours_fem = bin.with_file_name("fem-server").display().to_string();
+    let ours_dem = bin.with_file_name("dem-server").display().to_string();
+    let yade = repo("plugins/yade/yade-participant").display().to_string();
+    let mut g = c.benchmark_group("dem_seat_resting_cube");
+    for (name, program) in [("dem-server", ours_dem), ("yade", yade)] {
+        let mut s = Session::start(
+            name,
+            &config,
+            [&program, &ours_fem],
+            &[("stone.json", &stone_path)],
+        );
+        bench_rounds(&mut g, name, &mut s, 7e-6);
+    }
+    g.finish();
+}
+
+criterion_group!(benches, fem_seat, dem_seat);
 criterion_main!(benches);
