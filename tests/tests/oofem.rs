@@ -12,8 +12,6 @@ mod common;
 
 use std::collections::HashMap;
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
-use std::sync::OnceLock;
 use std::time::Duration;
 
 use common::*;
@@ -37,22 +35,11 @@ fn dem_command() -> String {
 /// Creates the OOFEM participant's virtual environment once per test process, through the
 /// launcher (it takes an flock, so concurrent first uses are safe anyway).
 fn ensure_venv() {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    let r = DONE.get_or_init(|| {
-        let o = Command::new(plugin("oofem-participant"))
-            .arg("--help")
-            .stdin(Stdio::null())
-            .output()
-            .map_err(|e| format!("cannot run the launcher: {e}"))?;
-        if o.status.success() {
-            Ok(())
-        } else {
-            Err(String::from_utf8_lossy(&o.stderr).into_owned())
-        }
-    });
-    if let Err(e) = r {
-        panic!("creating the OOFEM participant's environment failed:\n{e}");
-    }
+    prepare_once(
+        "creating the OOFEM participant's environment",
+        &plugin("oofem-participant"),
+        &["--help"],
+    );
 }
 
 /// A scenario with the OOFEM participant in the FEM seat: `sim` are `[simulation]` lines, `fem`

@@ -7,8 +7,6 @@
 mod common;
 
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use common::*;
@@ -34,22 +32,11 @@ fn command(example: &str) -> String {
 /// Creates the kit's environment once per test process, through its launcher (which takes an
 /// flock, so concurrent first uses are safe anyway).
 fn ensure_venv() {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    let r = DONE.get_or_init(|| {
-        let o = Command::new(kit("cosim-python"))
-            .args([&kit("examples/numpy_fem.py"), "--help"])
-            .stdin(Stdio::null())
-            .output()
-            .map_err(|e| format!("cannot run the launcher: {e}"))?;
-        if o.status.success() {
-            Ok(())
-        } else {
-            Err(String::from_utf8_lossy(&o.stderr).into_owned())
-        }
-    });
-    if let Err(e) = r {
-        panic!("creating the kit's Python environment failed:\n{e}");
-    }
+    prepare_once(
+        "creating the kit's Python environment",
+        &kit("cosim-python"),
+        &[&kit("examples/numpy_fem.py"), "--help"],
+    );
 }
 
 /// drop-on-block (scenarios/drop-on-block.toml: a 5 cm stone dropped face-down at 1 m/s onto a
@@ -166,25 +153,13 @@ fn ball_dem_example_gives_the_fem_the_impulse_it_takes_from_the_ball() {
     let run = start_with_files("kit-ball", &text, &[]).wait(Duration::from_secs(120));
     run.assert_code(0);
     run.assert_clean();
-    let m = csv_column(&run.csv("monitors.csv"), "fem.fext_z");
-    let received: f64 = m.iter().sum::<f64>() * window;
-    let pz = csv_column(&run.csv("monitors.csv"), "dem.momentum_z");
+    let m = run.csv("monitors.csv");
     let mass = 2600.0 * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
-    let duration = m.len() as f64 * window;
-    let (v0, g) = (-1.0, -9.81);
-    let given = -(pz[pz.len() - 1] - mass * v0 - mass * g * duration);
-    assert!(received < -0.1, "no impact: impulse {received} N s");
-    assert!(
-        (received - given).abs() <= 1e-9 * given.abs(),
-        "the FEM received {received:e} N s, the ball gave {given:e} N s"
-    );
+    let received = assert_impulse_balance(&m, window, mass, -1.0, -9.81, 0.1);
     // The DEM's own monitor of the force on the FEM is the window's mean too.
-    let dem: f64 = csv_column(&run.csv("monitors.csv"), "dem.fem_fz")
-        .iter()
-        .sum::<f64>()
-        * window;
+    let dem: f64 = csv_column(&m, "dem.fem_fz").iter().sum::<f64>() * window;
     assert!(
-        (dem - received).abs() <= 1e-9 * given.abs(),
+        (dem - received).abs() <= 1e-9 * received.abs(),
         "{dem} vs {received}"
     );
 }
@@ -271,4 +246,18 @@ fn bad_keys_of_a_kit_participant_fail_setup_with_file_line_and_key() {
         "scenario.toml:24: fem.young_modulus: unknown key",
     ]);
     r.assert_clean();
+}
+
+/// The kit's checks on receipt, unit-tested in Python against fake iceoryx2 samples
+/// (plugins/python/tests/test_transport.py): every check of the Rust side with its failure code
+/// and its message word for word, for data and for commands.
+#[test]
+fn kit_checks_on_receipt_match_the_rust_side() {
+    ensure_venv();
+    let o = std::process::Command::new(kit("cosim-python"))
+        .arg(kit("tests/test_transport.py"))
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("run the kit's unit tests");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

@@ -9,8 +9,6 @@
 mod common;
 
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
-use std::sync::OnceLock;
 use std::time::Duration;
 
 use common::*;
@@ -29,28 +27,17 @@ const G: f64 = 9.81;
 /// Installs YADE and creates the participant's environment once per test process, through the
 /// launcher's `--check` on the shipped YADE scenario.
 fn ensure_yade() {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    let r = DONE.get_or_init(|| {
-        let o = Command::new(repo("plugins/yade/yade-participant"))
-            .args([
-                "--role",
-                "dem",
-                "--config",
-                &repo("scenarios/drop-on-block-yade.toml"),
-                "--check",
-            ])
-            .stdin(Stdio::null())
-            .output()
-            .map_err(|e| format!("cannot run the launcher: {e}"))?;
-        if o.status.success() {
-            Ok(())
-        } else {
-            Err(String::from_utf8_lossy(&o.stderr).into_owned())
-        }
-    });
-    if let Err(e) = r {
-        panic!("installing YADE or the participant's environment failed:\n{e}");
-    }
+    prepare_once(
+        "installing YADE or the participant's environment",
+        &repo("plugins/yade/yade-participant"),
+        &[
+            "--role",
+            "dem",
+            "--config",
+            &repo("scenarios/drop-on-block-yade.toml"),
+            "--check",
+        ],
+    );
 }
 
 /// A shipped scenario's text with its `duration` replaced, its relative paths made absolute (the
@@ -103,17 +90,8 @@ fn yade_gives_the_fem_the_impulse_the_stone_loses() {
     r.assert_code(0);
     r.assert_clean();
     let m = r.csv("monitors.csv");
-    let time = csv_column(&m, "time");
-    let dt = time[0];
-    let received: f64 = csv_column(&m, "fem.fext_z").iter().sum::<f64>() * dt;
-    let pz = csv_column(&m, "dem.momentum_z");
-    let duration = time.len() as f64 * dt;
-    let given = -(pz[pz.len() - 1] - STONE_MASS * -1.0 - STONE_MASS * -G * duration);
-    assert!(received < -0.2, "no impact: {received} N s");
-    assert!(
-        (received - given).abs() <= 1e-9 * given.abs(),
-        "the FEM received {received:e} N s, the stone gave {given:e} N s"
-    );
+    let dt = csv_column(&m, "time")[0];
+    assert_impulse_balance(&m, dt, STONE_MASS, -1.0, -G, 0.2);
 }
 
 /// The cube set down on the block (1 µm above it, at rest) with Cundall damping 0.3 and a

@@ -267,9 +267,10 @@ class Ports:
             bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
             if len(bad):
                 i = int(bad[0])
-                v = a[i][~np.isfinite(a[i])][0]
+                v = float(a[i][~np.isfinite(a[i])][0])
+                text = "NaN" if v != v else str(v)  # as Rust prints it: NaN, inf, -inf
                 raise ParticipantError(code=FailCode.NON_FINITE,
-                                       message=f"{topic} from {sender} for step {step}: element {i} is not finite ({v})")
+                                       message=f"{topic} from {sender} for step {step}: element {i} is not finite ({text})")
         return a
 
     def close(self):

@@ -462,3 +462,54 @@ pub fn wait_gone(pid: i32, limit: Duration) -> Option<Duration> {
     }
     None
 }
+
+/// Runs `program args` once per test process and panics with its stderr, naming `what`, if it
+/// fails: for launchers that create an environment (or install a solver) on first use. Concurrent
+/// callers wait for the first one.
+pub fn prepare_once(what: &str, program: &str, args: &[&str]) {
+    use std::collections::BTreeMap;
+    use std::sync::Mutex;
+    static DONE: Mutex<BTreeMap<String, Result<(), String>>> = Mutex::new(BTreeMap::new());
+    let mut done = DONE.lock().unwrap_or_else(|e| e.into_inner());
+    let r = done.entry(program.to_string()).or_insert_with(|| {
+        let o = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("cannot run {program}: {e}"))?;
+        if o.status.success() {
+            Ok(())
+        } else {
+            Err(String::from_utf8_lossy(&o.stderr).into_owned())
+        }
+    });
+    if let Err(e) = r {
+        panic!("{what} failed:\n{e}");
+    }
+}
+
+/// The impulse balance of a body dropped onto the FEM under gravity alone besides the contact
+/// (no damping on it): the impulse the FEM received over the run, the sum of `fem.fext_z` times
+/// the window `dt`, equals the momentum the body gave up to the contact, -(p_z(T) - m v0 - m g T),
+/// from the DEM's `dem.momentum_z`. Both are sums of the same contact forces, so they agree to
+/// round-off: asserted to 1e-9 of the impulse, and the impulse must exceed `least` (N s) in
+/// magnitude (there was an impact). Returns the impulse received (N s).
+pub fn assert_impulse_balance(
+    m: &CsvTable,
+    dt: f64,
+    mass: f64,
+    v0: f64,
+    g: f64,
+    least: f64,
+) -> f64 {
+    let received: f64 = csv_column(m, "fem.fext_z").iter().sum::<f64>() * dt;
+    let pz = csv_column(m, "dem.momentum_z");
+    let duration = pz.len() as f64 * dt;
+    let given = -(pz[pz.len() - 1] - mass * v0 - mass * g * duration);
+    assert!(received.abs() > least, "no impact: impulse {received} N s");
+    assert!(
+        (received - given).abs() <= 1e-9 * given.abs(),
+        "the FEM received {received:e} N s, the body gave {given:e} N s"
+    );
+    received
+}
