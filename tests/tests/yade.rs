@@ -129,6 +129,7 @@ fn yade_base_reaction_at_rest_equals_the_stone_weight() {
     let rz = csv_column(&h, "zmin_rz");
     let last = rz[rz.len() - 1];
     let weight = STONE_MASS * G;
+    eprintln!("base reaction {last} N, weight {weight} N");
     assert!(
         (last - weight).abs() <= 5e-3 * weight,
         "base reaction {last} N, weight {weight} N"
