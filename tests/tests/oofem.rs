@@ -11,7 +11,6 @@
 mod common;
 
 use std::collections::HashMap;
-use std::path::PathBuf;
 use std::time::Duration;
 
 use common::*;
@@ -19,11 +18,7 @@ use fem::mesh::{Mesh, tet_volume};
 
 /// A file of the plugin folder.
 fn plugin(rel: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../plugins/oofem")
-        .join(rel)
-        .to_string_lossy()
-        .into_owned()
+    repo_path(&format!("plugins/oofem/{rel}"))
 }
 
 /// The DEM seat: the Rust test participant in its `constant_force` mode (so the DEM side of

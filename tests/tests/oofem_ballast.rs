@@ -6,16 +6,12 @@
 
 mod common;
 
-use std::path::Path;
 use std::time::Duration;
 
 use common::*;
 
 fn plugin() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../plugins/oofem/oofem-participant")
-        .display()
-        .to_string()
+    repo_path("plugins/oofem/oofem-participant")
 }
 
 /// A TOML number (integers too).

@@ -8,16 +8,12 @@
 
 mod common;
 
-use std::path::Path;
 use std::time::Duration;
 
 use common::*;
 
 fn plugin() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../plugins/oofem/oofem-participant")
-        .display()
-        .to_string()
+    repo_path("plugins/oofem/oofem-participant")
 }
 
 fn mesh() -> (&'static str, String) {

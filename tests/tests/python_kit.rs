@@ -6,18 +6,13 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use common::*;
 
 /// A file of the kit's folder.
 fn kit(rel: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../plugins/python")
-        .join(rel)
-        .to_string_lossy()
-        .into_owned()
+    repo_path(&format!("plugins/python/{rel}"))
 }
 
 /// The `command = [...]` line of a kit example.
@@ -58,10 +53,7 @@ fn drop_on_block(
          material = {{ young = 30e9, poisson = 0.2, density = 2400.0 }}\n\
          damping = 100.0\nfixed = [{{ set = \"zmin\" }}]\ninterface = {{ surfaces = [\"zmax\"] }}\n"
     );
-    let stone = std::fs::read_to_string(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/drop-on-block-stone.json"),
-    )
-    .expect("read the drop-on-block stone");
+    let stone = shipped_scenario("drop-on-block-stone.json");
     (text, vec![("stone.json", stone)])
 }
 

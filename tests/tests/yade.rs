@@ -8,18 +8,9 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use common::*;
-
-fn repo(rel: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("..")
-        .join(rel)
-        .to_string_lossy()
-        .into_owned()
-}
 
 const STONE_MASS: f64 = 2600.0 * 0.05 * 0.05 * 0.05;
 const G: f64 = 9.81;
@@ -29,12 +20,12 @@ const G: f64 = 9.81;
 fn ensure_yade() {
     prepare_once(
         "installing YADE or the participant's environment",
-        &repo("plugins/yade/yade-participant"),
+        &repo_path("plugins/yade/yade-participant"),
         &[
             "--role",
             "dem",
             "--config",
-            &repo("scenarios/drop-on-block-yade.toml"),
+            &repo_path("scenarios/drop-on-block-yade.toml"),
             "--check",
         ],
     );
@@ -45,17 +36,20 @@ fn ensure_yade() {
 fn shipped(name: &str, duration: &str, edit: impl Fn(String) -> String) -> String {
     let text = shipped_scenario(name)
         .replace("duration = 0.15 ", &format!("duration = {duration} "))
-        .replace("\"../plugins/", &format!("\"{}/", repo("plugins")))
+        .replace("\"../plugins/", &format!("\"{}/", repo_path("plugins")))
         .replace(
             "stones_file = \"drop-on-block-stone.json\"",
             &format!(
                 "stones_file = \"{}\"",
-                repo("scenarios/drop-on-block-stone.json")
+                repo_path("scenarios/drop-on-block-stone.json")
             ),
         )
         .replace(
             "path = \"drop-on-block-block.msh\"",
-            &format!("path = \"{}\"", repo("scenarios/drop-on-block-block.msh")),
+            &format!(
+                "path = \"{}\"",
+                repo_path("scenarios/drop-on-block-block.msh")
+            ),
         );
     edit(text)
 }
@@ -102,15 +96,14 @@ fn yade_gives_the_fem_the_impulse_the_stone_loses() {
 #[test]
 fn yade_base_reaction_at_rest_equals_the_stone_weight() {
     ensure_yade();
-    let stone = std::fs::read_to_string(repo("scenarios/drop-on-block-stone.json"))
-        .unwrap()
+    let stone = shipped_scenario("drop-on-block-stone.json")
         .replace("[0.1, 0.1, 0.23]", "[0.1, 0.1, 0.225001]")
         .replace("[0.0, 0.0, -1.0]", "[0.0, 0.0, 0.0]");
     let text = shipped("drop-on-block-yade.toml", "0.02", |t| {
         t.replace(
             &format!(
                 "stones_file = \"{}\"",
-                repo("scenarios/drop-on-block-stone.json")
+                repo_path("scenarios/drop-on-block-stone.json")
             ),
             "stones_file = \"stone.json\"",
         )

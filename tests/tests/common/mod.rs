@@ -395,12 +395,20 @@ pub fn check_with_files(text: &str, files: &[(&str, String)]) -> (Option<i32>, S
     )
 }
 
+/// The absolute path of `rel`, a path relative to the repository's root (e.g.
+/// `plugins/oofem/oofem-participant`), as a string for command lines and scenario files.
+pub fn repo_path(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(rel)
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// The text of a file of the repository's `scenarios/` folder.
 pub fn shipped_scenario(name: &str) -> String {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../scenarios")
-        .join(name);
-    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    let p = repo_path(&format!("scenarios/{name}"));
+    std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
 }
 
 /// Asserts that every value of every column of a monitors CSV is finite.
