@@ -1,6 +1,7 @@
 //! Starting and stopping participant processes.
 //!
-//! Each participant runs `EXE ... --run ID --role ROLE --config SCENARIO --out DIR` in its own
+//! Each participant runs `EXE ... --run ID --role ROLE --config SCENARIO --out DIR [TRANSPORT]`
+//! (TRANSPORT: `--transport zenoh --zenoh-connect ENDPOINT ...` on a zenoh run) in its own
 //! process group (so a Ctrl-C in the terminal reaches only the orchestrator, which then stops the
 //! run in order), with stdout and stderr in `logs/<role>.log`, and with the parent-death signal
 //! set to SIGKILL (so it cannot outlive an orchestrator that was killed).
@@ -16,7 +17,9 @@ use protocol::{Role, RunId};
 pub struct Participant {
     pub role: Role,
     pub program: String,
-    child: Child,
+    /// The process; `None` for a participant that attaches by itself (started by other means,
+    /// on another host: `[simulation.zenoh] attach`), watched through the transport only.
+    child: Option<Child>,
     exited: Option<std::process::ExitStatus>,
 }
 
@@ -55,11 +58,13 @@ pub fn command_line(
 
 /// How a participant is started, besides its command line and paths.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct SpawnOptions {
+pub struct SpawnOptions<'a> {
     /// Append to the log (a resumed run) instead of starting it afresh.
     pub append_log: bool,
     /// Ask the participant to place its threads (`cosim_util::threads::PIN_ENV`).
     pub pin_threads: bool,
+    /// Appended after `--out DIR`: the transport's arguments (`--transport zenoh ...`).
+    pub extra_args: &'a [String],
 }
 
 impl Participant {
@@ -76,6 +81,7 @@ impl Participant {
         let SpawnOptions {
             append_log,
             pin_threads,
+            extra_args,
         } = options;
         let log_file = std::fs::OpenOptions::new()
             .create(true)
@@ -97,6 +103,7 @@ impl Participant {
             .arg(scenario)
             .arg("--out")
             .arg(out)
+            .args(extra_args)
             .stdin(Stdio::null())
             .stdout(log_file)
             .stderr(log_err)
@@ -126,26 +133,46 @@ impl Participant {
         Ok(Participant {
             role,
             program: cmdline[0].clone(),
-            child,
+            child: Some(child),
             exited: None,
         })
     }
 
-    /// The process id.
-    pub fn pid(&self) -> u32 {
-        self.child.id()
+    /// A participant that is started by other means and attaches to the run by itself; the
+    /// orchestrator has no process of it (it watches it through the transport's liveness).
+    pub fn attached(role: Role, program: &str) -> Participant {
+        Participant {
+            role,
+            program: program.to_string(),
+            child: None,
+            exited: None,
+        }
     }
 
-    /// If the process has exited: how (e.g. "exited with code 3", "was killed by signal 9 (SIGKILL)").
+    /// The process id (0 for an attached participant, whose process is not ours).
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().map_or(0, Child::id)
+    }
+
+    /// If the process has exited: how (e.g. "exited with code 3", "was killed by signal 9
+    /// (SIGKILL)"). Never for an attached participant.
     pub fn exit_reason(&mut self) -> Option<String> {
         if self.exited.is_none() {
-            self.exited = self.child.try_wait().ok().flatten();
+            self.exited = self
+                .child
+                .as_mut()
+                .and_then(|c| c.try_wait().ok().flatten());
         }
         self.exited.map(describe)
     }
 
     /// Waits up to `grace` for the process to exit by itself, then kills it. Always reaps it.
+    /// An attached participant is not ours to wait for or kill: it has ended its part once it
+    /// acknowledged Stop (or it is gone), so this returns at once.
     pub fn finish(&mut self, grace: Duration) -> Option<String> {
+        if self.child.is_none() {
+            return Some("attached".into());
+        }
         let deadline = Instant::now() + grace;
         while Instant::now() < deadline {
             if let Some(r) = self.exit_reason() {
@@ -159,19 +186,26 @@ impl Participant {
 
     /// Kills the process (and its process group) with SIGKILL and reaps it.
     pub fn kill(&mut self) {
+        let Some(child) = self.child.as_mut() else {
+            return;
+        };
         if self.exited.is_some() {
             return;
         }
         // SAFETY: plain syscall; the group id is the child's pid (process_group(0)).
         unsafe {
-            libc::kill(-(self.child.id() as i32), libc::SIGKILL);
+            libc::kill(-(child.id() as i32), libc::SIGKILL);
         }
-        let _ = self.child.kill();
-        self.exited = self.child.wait().ok();
+        let _ = child.kill();
+        self.exited = child.wait().ok();
     }
 
-    /// Whether it exited with status 0.
+    /// Whether it exited with status 0 (an attached participant's exit status is not ours to
+    /// see: it counts as succeeded once it acknowledged Stop).
     pub fn succeeded(&mut self) -> bool {
+        if self.child.is_none() {
+            return true;
+        }
         self.exit_reason();
         self.exited.is_some_and(|s| s.success())
     }

@@ -22,3 +22,4 @@ pub mod session;
 pub mod signals;
 mod stepping;
 mod timestep;
+pub mod transport;

@@ -211,8 +211,9 @@ fn init_logging(file: &Path, quiet: bool, append: bool) -> Result<(), RunError> 
                 format!("cannot create {}: {e}", file.display()),
             )
         })?;
-    let term = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new(if quiet { "warn" } else { "info" }));
+    let term = EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        EnvFilter::new(protocol::log_filter(if quiet { "warn" } else { "info" }))
+    });
     tracing_subscriber::registry()
         .with(
             fmt::layer()
@@ -224,7 +225,7 @@ fn init_logging(file: &Path, quiet: bool, append: bool) -> Result<(), RunError> 
             fmt::layer()
                 .with_ansi(false)
                 .with_writer(std::sync::Mutex::new(f))
-                .with_filter(EnvFilter::new("info")),
+                .with_filter(EnvFilter::new(protocol::log_filter("info"))),
         )
         .init();
     Ok(())

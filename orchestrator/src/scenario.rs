@@ -72,6 +72,10 @@ struct Simulation {
     /// Grant windows ahead when both participants take them (PROTOCOL.md §4, "Windows granted
     /// ahead"); false grants every window in turn, as protocol version 1 did. Default true.
     grant_ahead: Option<bool>,
+    /// "iceoryx2" (default: shared memory, one host) or "zenoh" (across hosts).
+    transport: Option<Spanned<String>>,
+    /// `[simulation.zenoh]`: endpoints and certificates of a zenoh run.
+    zenoh: Option<Spanned<crate::transport::ZenohTable>>,
 }
 
 /// `[coupling]`: sub-cycling (PROTOCOL.md §4, "Coupling windows").
@@ -140,6 +144,8 @@ pub struct Scenario {
     pub grant_ahead: bool,
     /// Participant command lines (DEM, FEM); `None` means the built-in server.
     pub commands: [Option<Vec<String>>; 2],
+    /// The run's transport, and what the participants' command lines get appended for it.
+    pub transport: crate::transport::RunTransport,
     /// The `[[plot]]` tables with the line each starts on.
     pub plots: Vec<(crate::reports::plots::PlotSpec, usize)>,
     /// The `[cycles]` table and its line.
@@ -361,6 +367,12 @@ impl Scenario {
             pin_threads: sim.pin_threads.unwrap_or(false),
             grant_ahead: sim.grant_ahead.unwrap_or(true),
             commands: [command(&file.dem, "dem")?, command(&file.fem, "fem")?],
+            transport: crate::transport::read(
+                &sim.transport,
+                &sim.zenoh,
+                path.parent().unwrap_or(Path::new(".")),
+            )
+            .map_err(|(span, m)| err(span.and_then(at), m))?,
             plots: file
                 .plot
                 .iter()

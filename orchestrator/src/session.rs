@@ -73,10 +73,13 @@ pub fn run(sc: &Scenario, opts: &RunOptions) -> Result<Summary, RunError> {
     let out = &opts.out;
     run_folder::prepare(sc, out, &opts.run_id, opts.resume.is_some())?;
     let cmdlines = command_lines(sc)?;
-    let mut coord = Coordinator::create(&opts.run_id).map_err(|e| {
+    let mut coord = Coordinator::create_on(&opts.run_id, &sc.transport.own).map_err(|e| {
         RunError::new(
             Exit::Internal,
-            format!("cannot create the run's shared memory: {e}"),
+            format!(
+                "cannot create the run's {} services: {e}",
+                sc.transport.own.name()
+            ),
         )
     })?;
     let mut procs = Procs {
@@ -167,6 +170,28 @@ fn start_participants(
 ) -> Result<(), RunError> {
     let out = &opts.out;
     for role in Role::ALL {
+        if sc.transport.attach[role.index()] {
+            let cmdline = cmdlines[role.index()].clone();
+            let mut line = cmdline;
+            line.extend([
+                "--run".into(),
+                opts.run_id.to_string(),
+                "--role".into(),
+                role.to_string(),
+                "--config".into(),
+                sc.path.to_string_lossy().into_owned(),
+                "--out".into(),
+                out.join(role.as_str()).to_string_lossy().into_owned(),
+            ]);
+            line.extend(sc.transport.participant_args.iter().cloned());
+            // The command line ends the line (no fields after it), so that it can be copied.
+            tracing::info!(
+                "waiting for the {role} participant to attach; start it on its host with: {}",
+                line.join(" ")
+            );
+            procs.p.push(Participant::attached(role, &line[0]));
+            continue;
+        }
         let p = Participant::spawn(
             role,
             &cmdlines[role.index()],
@@ -177,6 +202,7 @@ fn start_participants(
             launch::SpawnOptions {
                 append_log: opts.resume.is_some(),
                 pin_threads: sc.pin_threads,
+                extra_args: &sc.transport.participant_args,
             },
         )
         .map_err(|m| RunError::new(Exit::BadScenario, m))?;

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use crate::transport::{
     self, DataService, EventService, Listener, MessageReader, MessageService, MessageWriter, Mode,
-    Node, Notifier, PeerId,
+    Node, Notifier, PeerId, Transport,
 };
 use crate::{Command, Error, Kinematics, Role, RunId, Status, StatusKind, Triangle, Vec3};
 
@@ -59,9 +59,16 @@ pub struct Coordinator {
 }
 
 impl Coordinator {
-    /// Creates all services of `run`. Fails if any already exists (a run id must be fresh).
+    /// Creates all services of `run` on iceoryx2. Fails if any already exists (a run id must be
+    /// fresh).
     pub fn create(run: &RunId) -> Result<Coordinator, Error> {
-        let node = Node::create(&format!("orchestrator-{run}"))?;
+        Self::create_on(run, &Transport::Iceoryx2)
+    }
+
+    /// Creates all services of `run` on `transport` (for zenoh: opens the run's listening
+    /// session, which the participants connect to).
+    pub fn create_on(run: &RunId, transport: &Transport) -> Result<Coordinator, Error> {
+        let node = Node::create(transport, &format!("orchestrator-{run}"), &run.prefix())?;
         // Creating the node removed what crashed processes of earlier runs left (and said so).
         let status_event = node.event_service(&run.status_event(), Mode::Create)?;
         let listener = status_event
@@ -223,12 +230,12 @@ impl Coordinator {
         if p.node.is_none() {
             p.node = p.status_service.publisher_peer();
         }
-        if let Some(peer) = p.node
+        if let Some(peer) = &p.node
             && !self.node.is_alive(peer)
         {
             return Err(WaitError::Died {
                 role,
-                reason: transport::DEAD_PEER.into(),
+                reason: self.node.dead_peer().into(),
             });
         }
         Ok(())
@@ -242,7 +249,7 @@ impl Coordinator {
                 cleanups,
                 failed,
                 "cleaned up dead {} nodes",
-                transport::NAME
+                self.node.name()
             );
         }
     }

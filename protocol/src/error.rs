@@ -70,8 +70,13 @@ impl FailCode {
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The transport failed while `context`; `detail` is its own description.
-    #[error("{transport}: {context}: {detail}", transport = crate::transport::NAME)]
-    Ipc { context: String, detail: String },
+    #[error("{transport}: {context}: {detail}")]
+    Ipc {
+        /// The transport's name ("iceoryx2", "zenoh").
+        transport: &'static str,
+        context: String,
+        detail: String,
+    },
     #[error("invalid run id '{0}': use 1 to 64 characters from [A-Za-z0-9_-]")]
     InvalidRunId(String),
     #[error("{what} is {len} bytes long, at most {max} fit")]

@@ -31,6 +31,13 @@ mod transport;
 
 pub use error::{Error, FailCode};
 pub use names::RunId;
+pub use transport::{LEASE_MS, TlsFiles, Transport, ZenohSettings};
+
+/// A `tracing` filter at `level` for the programs of a run, with the transport libraries' own
+/// logging at warnings only (zenoh reports every session it opens and closes at info).
+pub fn log_filter(level: &str) -> String {
+    format!("{level},zenoh=warn,zenoh_transport=warn,zenoh_link_tcp=warn")
+}
 pub use wire::*;
 
 /// Version of the protocol this crate implements; announced in Hello and Setup, checked at setup.

@@ -63,6 +63,8 @@ fn physics_libraries_know_nothing_of_the_coupling() {
     }
 }
 
+/// Neither transport's crate is used outside `protocol/src/transport` (the zenoh check looks for
+/// its paths: option names like `--zenoh-connect` may say which transport they configure).
 #[test]
 fn only_the_transport_names_iceoryx2() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
@@ -78,12 +80,14 @@ fn only_the_transport_names_iceoryx2() {
             if code.starts_with("//") {
                 continue;
             }
-            assert!(
-                !code.contains("iceoryx2"),
-                "{}:{}: names iceoryx2 outside protocol/src/transport",
-                f.display(),
-                i + 1
-            );
+            for banned in ["iceoryx2", "zenoh::"] {
+                assert!(
+                    !code.contains(banned),
+                    "{}:{}: names {banned} outside protocol/src/transport",
+                    f.display(),
+                    i + 1
+                );
+            }
         }
     }
 }

@@ -12,6 +12,12 @@
 //!   publication wakes the FEM, the FEM's wakes the DEM, and the Done statuses reach the bench
 //!   off that path. The time per window in steady state, next to
 //!   `round/<nodes>` (the grants in turn) measured in the same run.
+//! - `round_zenoh_veth/<nodes>`, `round_ahead_zenoh_veth/<nodes>`: `round` and `round_ahead`
+//!   on zenoh across hosts: the bench (the orchestrator) and the FEM in network namespace A, the
+//!   DEM in namespace B, joined by a veth pair (`e2e_tests::netns`; needs root). zenoh is built
+//!   without shared memory, so every sample crosses the link (the DEM's forces and the FEM's
+//!   kinematics via the orchestrator's router). Compare with `round/<nodes>` and
+//!   `round_ahead/<nodes>` of the same run (iceoryx2 on one host).
 //! - `exchange/<nodes>`: the data exchange alone, in one process without wake-ups: publish
 //!   forces, take them, publish kinematics, take them (the kinematics for step 0 was never
 //!   published here, so the DEM takes step+1 right after the FEM published it).
@@ -19,20 +25,23 @@
 use std::time::Instant;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use e2e_tests::session::Session;
-use protocol::Role;
-use protocol::RunId;
+use e2e_tests::session::{Scheme, Session};
 use protocol::coordinator::Coordinator;
+use protocol::{Role, RunId, Transport, ZenohSettings};
 
 const PARTICIPANT: &str = env!("CARGO_BIN_EXE_test-participant");
+
+/// The scenario of two bare test participants over `nodes` interface nodes.
+fn bare_config(nodes: usize) -> String {
+    format!("[dem]\nverify = false\n[fem]\nverify = false\nnodes = {nodes}\n")
+}
 
 /// Two bare test participants (no array contents, no order log) over `nodes` interface nodes,
 /// set up for steps.
 fn bare_session(name: &str, nodes: usize) -> Session {
-    let config = format!("[dem]\nverify = false\n[fem]\nverify = false\nnodes = {nodes}\n");
     Session::start(
         &format!("{name}{nodes}"),
-        &config,
+        &bare_config(nodes),
         [PARTICIPANT, PARTICIPANT],
         &[],
     )
@@ -43,25 +52,73 @@ fn bare_session(name: &str, nodes: usize) -> Session {
 fn rounds(c: &mut Criterion, group: &str, ahead: bool) {
     let mut g = c.benchmark_group(group);
     for nodes in [1usize, 10_000, 100_000] {
-        let mut s = bare_session(group, nodes);
-        let windows = |s: &mut Session, n: u64| match ahead {
-            true => s.rounds_ahead(n, 1e-6),
-            false => (0..n).for_each(|_| s.round(1e-6)),
-        };
-        windows(&mut s, 50);
-        g.bench_function(BenchmarkId::from_parameter(nodes), |b| {
-            b.iter_custom(|iters| {
-                let t = Instant::now();
-                windows(&mut s, iters);
-                t.elapsed()
-            })
-        });
+        bench_windows(&mut g, nodes, bare_session(group, nodes), ahead);
     }
     g.finish();
 }
 
+/// One benchmark of `g`: the time per serial window of session `s` over `nodes` interface
+/// nodes (granted ahead or in turn), after 50 windows of warm-up.
+fn bench_windows(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    nodes: usize,
+    mut s: Session,
+    ahead: bool,
+) {
+    let windows = |s: &mut Session, n: u64| match ahead {
+        true => s.rounds_ahead(n, 1e-6),
+        false => (0..n).for_each(|_| s.round(1e-6)),
+    };
+    windows(&mut s, 50);
+    g.bench_function(BenchmarkId::from_parameter(nodes), |b| {
+        b.iter_custom(|iters| {
+            let t = Instant::now();
+            windows(&mut s, iters);
+            t.elapsed()
+        })
+    });
+}
+
 fn round(c: &mut Criterion) {
     rounds(c, "round", false);
+}
+
+/// `round` and `round_ahead` with the DEM in another network namespace, over zenoh.
+fn round_zenoh_veth(c: &mut Criterion) {
+    let hosts = e2e_tests::netns::Hosts::new(21);
+    hosts.enter_a();
+    let endpoint = format!("tcp/{}:7421", hosts.addr_a);
+    let own = Transport::Zenoh(ZenohSettings {
+        listen: vec![endpoint.clone()],
+        ..Default::default()
+    });
+    let args: Vec<String> = ["--transport", "zenoh", "--zenoh-connect", &endpoint]
+        .map(String::from)
+        .to_vec();
+    // No private /dev/shm here: zenoh is built without shared memory, so nothing bypasses the
+    // link, and the scenario folder in /tmp stays visible in B.
+    let dem = ["ip", "netns", "exec", &hosts.b, PARTICIPANT]
+        .map(String::from)
+        .to_vec();
+    for (group, ahead) in [
+        ("round_zenoh_veth", false),
+        ("round_ahead_zenoh_veth", true),
+    ] {
+        let mut g = c.benchmark_group(group);
+        for nodes in [1usize, 10_000, 100_000] {
+            let s = Session::start_on(
+                &format!("{group}{nodes}"),
+                &bare_config(nodes),
+                [dem.clone(), vec![PARTICIPANT.to_string()]],
+                &[],
+                Scheme::Serial,
+                &[],
+                (&own, &args),
+            );
+            bench_windows(&mut g, nodes, s, ahead);
+        }
+        g.finish();
+    }
 }
 
 fn round_ahead(c: &mut Criterion) {
@@ -96,5 +153,5 @@ fn exchange(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, round, round_ahead, exchange);
+criterion_group!(benches, round, round_ahead, exchange, round_zenoh_veth);
 criterion_main!(benches);

@@ -33,6 +33,8 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+pub mod netns;
+
 pub mod session {
     //! A coupled run driven in-process through `protocol::coordinator`, for benchmarks: the
     //! caller plays the orchestrator and times the rounds itself.
@@ -43,7 +45,7 @@ pub mod session {
 
     pub use protocol::Scheme;
     use protocol::coordinator::Coordinator;
-    use protocol::{CommandKind, PROTOCOL_VERSION, Role, RunId, StatusKind};
+    use protocol::{CommandKind, PROTOCOL_VERSION, Role, RunId, StatusKind, Transport};
 
     /// Two participant processes set up and ready for steps.
     pub struct Session {
@@ -87,6 +89,29 @@ pub mod session {
             scheme: Scheme,
             env: &[(&str, &Path)],
         ) -> Session {
+            Self::start_on(
+                name,
+                config,
+                programs.map(|p| vec![p.to_string()]),
+                files,
+                scheme,
+                env,
+                (&Transport::Iceoryx2, &[]),
+            )
+        }
+
+        /// Like [`Session::start_with`], with each participant's command line (a launcher's,
+        /// e.g. `ip netns exec ...`, ending with the program) and the run's transport: the
+        /// coordinator's own and the arguments that tell the participants.
+        pub fn start_on(
+            name: &str,
+            config: &str,
+            programs: [Vec<String>; 2],
+            files: &[(&str, &Path)],
+            scheme: Scheme,
+            env: &[(&str, &Path)],
+            (transport, participant_args): (&Transport, &[String]),
+        ) -> Session {
             let dir = tempfile::tempdir().expect("tempdir");
             for (to, from) in files {
                 std::fs::copy(from, dir.path().join(to)).expect("copy file");
@@ -94,19 +119,21 @@ pub mod session {
             let sc = dir.path().join("bench.toml");
             std::fs::write(&sc, config).expect("write scenario");
             let run = RunId::new(&format!("bench-{name}-{}", std::process::id())).expect("run id");
-            let mut coord = Coordinator::create(&run).expect("create services");
+            let mut coord = Coordinator::create_on(&run, transport).expect("create services");
             let children = Role::ALL
                 .iter()
                 .zip(programs)
                 .map(|(role, program)| {
                     let out = dir.path().join(role.as_str());
                     std::fs::create_dir_all(&out).expect("out dir");
-                    Command::new(program)
+                    Command::new(&program[0])
+                        .args(&program[1..])
                         .envs(env.iter().copied())
                         .args(["--run", run.as_str(), "--role", role.as_str(), "--config"])
                         .arg(&sc)
                         .arg("--out")
                         .arg(&out)
+                        .args(participant_args)
                         .stdin(Stdio::null())
                         .stdout(Stdio::null())
                         .spawn()

@@ -240,6 +240,23 @@ fn bad_keys_of_a_kit_participant_fail_setup_with_file_line_and_key() {
     r.assert_clean();
 }
 
+/// A kit participant in a zenoh run (which the kit does not speak): it exits before Hello with
+/// the reason, and the orchestrator names it (exit 4, the participant exited without a word),
+/// instead of an argument error about options it does not know.
+#[test]
+fn kit_participant_refuses_a_zenoh_run_saying_why() {
+    ensure_venv();
+    let (text, files) = drop_on_block(10, "transport = \"zenoh\"", &command("numpy_fem.py"));
+    let text = format!("{text}\n[simulation.zenoh]\nlisten = \"tcp/127.0.0.1:7441\"\n");
+    let r = start_with_files("kit-zenoh", &text, &files).wait(Duration::from_secs(60));
+    r.assert_code(4);
+    r.assert_message(&[
+        "fem participant exited with code 2",
+        "--transport zenoh: the Python kit speaks iceoryx2 only",
+    ]);
+    r.assert_clean();
+}
+
 /// The kit's checks on receipt, unit-tested in Python against fake iceoryx2 samples
 /// (plugins/python/tests/test_transport.py): every check of the Rust side with its failure code
 /// and its message word for word, for data and for commands.

@@ -58,7 +58,8 @@ enum Cmd {
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| protocol::log_filter("info").into()),
         )
         .with_writer(std::io::stderr)
         // Colours only on a terminal: as a participant, stderr is the run's log file.
@@ -195,7 +196,12 @@ fn participant(args: &protocol::participant::cli::ParticipantArgs) -> Result<()>
             );
             Ok(())
         }
-        Mode::Run { run, config, out } => {
+        Mode::Run {
+            run,
+            config,
+            out,
+            transport,
+        } => {
             let announce =
                 protocol::participant::Announce::new("dem-server", env!("CARGO_PKG_VERSION"));
             // An unreadable file is reported at Setup, through the protocol; here it means defaults.
@@ -205,7 +211,7 @@ fn participant(args: &protocol::participant::cli::ParticipantArgs) -> Result<()>
                 .and_then(|d| d.threads);
             let mut solver = participant::DemParticipant::new(&config, &out);
             cosim_util::threads::run_participant(threads, || {
-                protocol::participant::driver::run_dem(&run, &announce, &mut solver)
+                protocol::participant::driver::run_dem(&run, &transport, &announce, &mut solver)
             })
             .map_err(anyhow::Error::msg)?
             .map_err(|e| anyhow::anyhow!("{e}"))

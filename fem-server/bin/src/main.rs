@@ -69,8 +69,9 @@ fn main() -> std::process::ExitCode {
 fn real_main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new(protocol::log_filter("info"))
+            }),
         )
         .with_writer(std::io::stderr)
         // Colours only on a terminal: as a participant, stderr is the run's log file.
@@ -162,12 +163,17 @@ fn participant(args: &protocol::participant::cli::ParticipantArgs) -> anyhow::Re
             );
             Ok(())
         }
-        Mode::Run { run, config, out } => {
+        Mode::Run {
+            run,
+            config,
+            out,
+            transport,
+        } => {
             let announce =
                 protocol::participant::Announce::new("fem-server", env!("CARGO_PKG_VERSION"));
             let mut solver = participant::FemParticipant::new(&config, &out);
             cosim_util::threads::run_participant(None, || {
-                protocol::participant::driver::run_fem(&run, &announce, &mut solver)
+                protocol::participant::driver::run_fem(&run, &transport, &announce, &mut solver)
             })
             .map_err(anyhow::Error::msg)?
             .map_err(|e| anyhow::anyhow!("{e}"))

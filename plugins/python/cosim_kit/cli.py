@@ -27,6 +27,12 @@ def _parse(prog, role, argv):
     p.add_argument("--config", required=True, help=f"scenario file (TOML); its [{role}] table is read")
     p.add_argument("--out", help="output folder (exists already)")
     p.add_argument("--check", action="store_true", help=f"validate the [{role}] table only, touch no shared memory")
+    # The transport options the orchestrator appends on a zenoh run (PROTOCOL.md §1), taken so
+    # that such a run is refused with its reason rather than with an unknown option.
+    p.add_argument("--transport", default="iceoryx2", help="iceoryx2 (the only one this kit speaks)")
+    p.add_argument("--zenoh-connect", action="append", default=[], help=argparse.SUPPRESS)
+    for opt in ("--zenoh-tls-ca", "--zenoh-tls-cert", "--zenoh-tls-key"):
+        p.add_argument(opt, help=argparse.SUPPRESS)
     return p.parse_args(argv)
 
 
@@ -68,6 +74,11 @@ def run(cls, argv=None, *, prog=None, stdout_to=None, hard_exit=False):
         return 0
     if not args.run or not args.out:
         _say(prog, "--run and --out are required (or give --check)")
+        return 2
+    if args.transport != "iceoryx2":
+        _say(prog, f"--transport {args.transport}: the Python kit speaks iceoryx2 only (shared memory, one "
+                   "host); run this participant on the orchestrator's host with [simulation] transport = "
+                   "\"iceoryx2\"")
         return 2
     if not (1 <= len(args.run) <= 64 and all(ch.isascii() and (ch.isalnum() or ch in "_-") for ch in args.run)):
         _say(prog, f"invalid run id '{args.run}': use 1 to 64 characters from [A-Za-z0-9_-]")

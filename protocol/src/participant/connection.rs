@@ -6,8 +6,8 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use crate::transport::{
-    self, EventService, Listener, MessageReader, MessageService, MessageWriter, Mode, Node,
-    Notifier, PeerId,
+    EventService, Listener, MessageReader, MessageService, MessageWriter, Mode, Node, Notifier,
+    PeerId, Transport,
 };
 use crate::{
     Command, Error, FailCode, MAX_MONITORS, PROTOCOL_VERSION, Role, RunId, Status, StatusKind,
@@ -89,8 +89,18 @@ impl Participant {
     /// Opens the run's control and status services for `role`. Does not announce yet: create the
     /// data link ([`crate::participant::links::FemLink::new`] / [`crate::participant::links::DemLink::new`]) first, then
     /// call [`Participant::hello`], so that every subscriber exists before any peer publishes.
+    /// On iceoryx2; [`Participant::connect_on`] chooses the transport.
     pub fn connect(run: &RunId, role: Role) -> Result<Participant, Error> {
-        let node = Node::create(&format!("{role}-{}", run))?;
+        Self::connect_on(run, role, &Transport::Iceoryx2)
+    }
+
+    /// [`Participant::connect`] on `transport` (the one the orchestrator's command line names).
+    pub fn connect_on(
+        run: &RunId,
+        role: Role,
+        transport: &Transport,
+    ) -> Result<Participant, Error> {
+        let node = Node::create(transport, &format!("{role}-{}", run), &run.prefix())?;
         let control_svc = node.control_service(&run.control(role), Mode::Open)?;
         let control_ev = node.event_service(&run.control(role), Mode::Open)?;
         let status_svc = node.status_service(&run.status(role), Mode::Open)?;
@@ -336,9 +346,9 @@ impl Participant {
         if self.orchestrator.is_none() {
             self.orchestrator = self._services.0.publisher_peer();
         }
-        match self.orchestrator {
+        match &self.orchestrator {
             Some(peer) if self.node.is_alive(peer) => Ok(()),
-            Some(_) => Err(Error::OrchestratorGone(transport::DEAD_PEER.into())),
+            Some(_) => Err(Error::OrchestratorGone(self.node.dead_peer().into())),
             None => Err(Error::OrchestratorGone("no control publisher".into())),
         }
     }

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use crate::participant::connection::{Announce, Awaited, Participant};
 use crate::participant::links::{DemLink, FemLink, Interface};
 use crate::scheme;
+use crate::transport::Transport;
 use crate::{
     CAP_AHEAD, CAP_NO_CHECKPOINT, Command, CommandKind, Error, FLAG_AHEAD, FLAG_OUTPUT,
     FLAG_REPORT, FailCode, Kinematics, PROTOCOL_VERSION, Role, RunId, Scheme, Vec3,
@@ -244,10 +245,11 @@ pub enum DriverError {
 /// Runs a FEM participant until Stop: connect, Hello, Setup, the steps, checkpoints.
 pub fn run_fem<S: FemSolver>(
     run: &RunId,
+    transport: &Transport,
     announce: &Announce,
     solver: &mut S,
 ) -> Result<(), DriverError> {
-    let mut p = Participant::connect(run, Role::Fem)?;
+    let mut p = Participant::connect_on(run, Role::Fem, transport)?;
     let link = FemLink::new(&p)?;
     p.hello(announce)?;
     run_seat(
@@ -263,10 +265,11 @@ pub fn run_fem<S: FemSolver>(
 /// Runs a DEM participant until Stop.
 pub fn run_dem<S: DemSolver>(
     run: &RunId,
+    transport: &Transport,
     announce: &Announce,
     solver: &mut S,
 ) -> Result<(), DriverError> {
-    let mut p = Participant::connect(run, Role::Dem)?;
+    let mut p = Participant::connect_on(run, Role::Dem, transport)?;
     let link = DemLink::new(&p)?;
     p.hello(announce)?;
     run_seat(

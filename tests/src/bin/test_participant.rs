@@ -38,7 +38,7 @@ use protocol::participant::driver::{
     self, DemRunning, DemSetup, DemSolver, FemRunning, FemSetup, FemSolver, Running, SetupInfo,
     SolverError, StepInfo,
 };
-use protocol::{FailCode, Role, RunId, Scheme};
+use protocol::{FailCode, Role, RunId, Scheme, Transport};
 
 #[derive(Parser)]
 struct Args {
@@ -122,7 +122,13 @@ fn real_main() -> anyhow::Result<()> {
     if table.nodes == Some(0) {
         bail!("{}: [{role}] nodes must be at least 1", config.display());
     }
-    let Mode::Run { run, out, .. } = mode else {
+    let Mode::Run {
+        run,
+        out,
+        transport,
+        ..
+    } = mode
+    else {
         return Ok(());
     };
     std::fs::create_dir_all(&out)?;
@@ -147,13 +153,13 @@ fn real_main() -> anyhow::Result<()> {
     };
     let r = match role {
         Role::Dem if t.table.wrong_tag_at.is_some() => {
-            return dem_with_wrong_tag(&run, &announce, &mut t);
+            return dem_with_wrong_tag(&run, &transport, &announce, &mut t);
         }
         Role::Fem if t.table.fail_after_ready == Some(true) => {
-            return fem_failing_after_ready(&run, &announce, &t);
+            return fem_failing_after_ready(&run, &transport, &announce, &t);
         }
-        Role::Dem => driver::run_dem(&run, &announce, &mut Unset(Some(t))),
-        Role::Fem => driver::run_fem(&run, &announce, &mut Unset(Some(t))),
+        Role::Dem => driver::run_dem(&run, &transport, &announce, &mut Unset(Some(t))),
+        Role::Fem => driver::run_fem(&run, &transport, &announce, &mut Unset(Some(t))),
     };
     r.map_err(|e| anyhow::anyhow!("{e}"))
 }
@@ -169,10 +175,15 @@ fn test_triangles(n: usize) -> Vec<[u32; 3]> {
 /// Ready, then reports Failed{Internal} unasked and exits 1 without publishing the kinematics the
 /// DEM's first step needs. The orchestrator first hears of the DEM's missing data; its report
 /// must still name this failure first.
-fn fem_failing_after_ready(run: &RunId, announce: &Announce, t: &Test) -> anyhow::Result<()> {
+fn fem_failing_after_ready(
+    run: &RunId,
+    transport: &Transport,
+    announce: &Announce,
+    t: &Test,
+) -> anyhow::Result<()> {
     use protocol::CommandKind;
     use protocol::participant::Participant;
-    let mut p = Participant::connect(run, Role::Fem)?;
+    let mut p = Participant::connect_on(run, Role::Fem, transport)?;
     let mut link = protocol::participant::links::FemLink::new(&p)?;
     p.hello(announce)?;
     let c = p.next_command()?;
@@ -194,10 +205,15 @@ fn fem_failing_after_ready(run: &RunId, announce: &Announce, t: &Test) -> anyhow
 /// A DEM that drives the low-level API itself (as a foreign participant would) so that it can
 /// tag its forces of step `wrong_tag_at` with the next step; content matches the wrong tag,
 /// so only the receiver's header check can catch it.
-fn dem_with_wrong_tag(run: &RunId, announce: &Announce, t: &mut Test) -> anyhow::Result<()> {
+fn dem_with_wrong_tag(
+    run: &RunId,
+    transport: &Transport,
+    announce: &Announce,
+    t: &mut Test,
+) -> anyhow::Result<()> {
     use protocol::participant::Participant;
     use protocol::{CommandKind, FLAG_OUTPUT};
-    let mut p = Participant::connect(run, Role::Dem)?;
+    let mut p = Participant::connect_on(run, Role::Dem, transport)?;
     let mut link = protocol::participant::links::DemLink::new(&p)?;
     p.hello(announce)?;
     loop {

@@ -343,6 +343,21 @@ pub fn start_in(
     out: Option<&Path>,
 ) -> Running {
     let dir = tempfile::tempdir().expect("tempdir");
+    start_at(dir, tag, text, files, args, out, &[])
+}
+
+/// Like [`start_in`], with the scenario and run folder in `dir`, and the orchestrator started
+/// through `wrapper` (a launcher's command line that ends where the program's begins, e.g.
+/// `ip netns exec hA`).
+pub fn start_at(
+    dir: tempfile::TempDir,
+    tag: &str,
+    text: &str,
+    files: &[(&str, String)],
+    args: &[&str],
+    out: Option<&Path>,
+    wrapper: &[String],
+) -> Running {
     for (name, content) in files {
         std::fs::write(dir.path().join(name), content).expect("write scenario file");
     }
@@ -350,7 +365,16 @@ pub fn start_in(
     std::fs::write(&sc, text).expect("write scenario");
     let out = out.map_or_else(|| dir.path().join("out"), Path::to_path_buf);
     let run_id = unique_id(tag);
-    let child = Command::new(bin("orchestrator"))
+    let orchestrator = bin("orchestrator");
+    let mut cmd = match wrapper.split_first() {
+        Some((program, rest)) => {
+            let mut c = Command::new(program);
+            c.args(rest).arg(&orchestrator);
+            c
+        }
+        None => Command::new(&orchestrator),
+    };
+    let child = cmd
         // Deposited ballast beds are cached next to the binaries, shared by the tests of a build and
         // never in the user's own cache.
         .env("COSIM_CACHE_DIR", bin_dir().join("cosim-test-cache"))

@@ -13,9 +13,9 @@ mod type_names;
 
 pub(crate) use node::{DEAD_PEER, Node, PeerId, nodes_named, services_with_prefix};
 pub(crate) use ports::{
-    ArrayReader, ArraySample, ArrayWriter, Listener, MessageReader, MessageWriter, Notifier,
+    ArrayReader, ArraySample, ArrayWriter, Listener, Loan, MessageReader, MessageWriter, Notifier,
 };
-pub(crate) use services::{DataService, EventService, MessageService};
+pub(crate) use services::{DataService, EventService, MESSAGES_IN_FLIGHT, MessageService};
 pub use type_names::Payload;
 
 /// The transport's name, as the protocol's error texts show it.
