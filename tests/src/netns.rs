@@ -3,6 +3,7 @@
 //! nothing else on them. Needs root. Dropping the pair kills whatever still runs in either
 //! namespace and deletes both (which deletes the veth pair), also when a test panics.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -32,6 +33,35 @@ pub fn pids_in(ns: &str) -> Vec<i32> {
                 .collect()
         })
         .unwrap_or_default()
+}
+
+/// The workspace and target folders if they lie under `/tmp` (outermost first, nested ones
+/// left out).
+fn kept_under_tmp() -> Vec<String> {
+    let workspace = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    // target/<profile>/deps/<test executable>
+    let target = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent()?.parent()?.parent().map(Path::to_path_buf))
+        .unwrap_or_default();
+    let mut keep: Vec<PathBuf> = [workspace, target]
+        .into_iter()
+        .filter_map(|p| p.canonicalize().ok())
+        .filter(|p| p.starts_with("/tmp") && p != Path::new("/tmp"))
+        .collect();
+    keep.sort();
+    keep.dedup_by(|inner, outer| inner.starts_with(&*outer));
+    keep.iter()
+        .map(|p| p.to_string_lossy().into_owned())
+        .collect()
+}
+
+/// `s` as one single-quoted shell word.
+fn shell_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
 }
 
 /// A pair of namespaces joined by a veth pair.
@@ -99,20 +129,28 @@ impl Hosts {
 
     /// The command line that runs a program in namespace `ns` with its own private `/dev/shm`
     /// and `/tmp` (namespaces share them otherwise); the program and its arguments follow.
+    ///
+    /// The private `/tmp` is empty but for the folders the runs need: the workspace and the
+    /// target folder, bound back at their own paths when they lie under `/tmp` (a checkout in
+    /// `/tmp`, as CI may make), so that programs, scenarios and run folders keep their paths
+    /// while nothing else of the host's `/tmp` (iceoryx2's files among it) is seen.
     pub fn exec_in(ns: &str) -> Vec<String> {
-        [
-            "ip",
-            "netns",
-            "exec",
-            ns,
-            "unshare",
-            "--mount",
-            "sh",
-            "-c",
-            "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp && exec \"$0\" \"$@\"",
-        ]
-        .map(String::from)
-        .to_vec()
+        let mut script = String::from(
+            "set -e; mount -t tmpfs tmpfs /dev/shm; \
+             host=$(mktemp -d /run/cosim-host-tmp.XXXXXX); mount --rbind /tmp \"$host\"; \
+             mount -t tmpfs tmpfs /tmp; ",
+        );
+        for keep in kept_under_tmp() {
+            let k = shell_quote(&keep);
+            let rel = shell_quote(keep.trim_start_matches("/tmp"));
+            script.push_str(&format!("mkdir -p {k}; mount --rbind \"$host\"{rel} {k}; "));
+        }
+        script.push_str("umount -l \"$host\"; rmdir \"$host\"; exec \"$0\" \"$@\"");
+        ["ip", "netns", "exec", ns, "unshare", "--mount", "sh", "-c"]
+            .map(String::from)
+            .into_iter()
+            .chain([script])
+            .collect()
     }
 
     /// A scenario's `command = [...]` line that runs `program` in namespace B.
