@@ -107,12 +107,13 @@ macro_rules! forward {
     };
 }
 
-/// Wraps the implementation's value in the same variant as `$self`.
+/// Forwards a call and wraps the implementation's value (inside the `Result` or `Option` it
+/// returns) in the variant of `$ty` that matches `$self`.
 macro_rules! wrap {
-    ($self:expr, $x:ident => $call:expr) => {
+    ($self:expr, $ty:ident, $x:ident => $call:expr) => {
         match $self {
-            Self::Ipc($x) => $call.map(Wrapped::Ipc),
-            Self::Zenoh($x) => $call.map(Wrapped::Zenoh),
+            Self::Ipc($x) => $call.map($ty::Ipc),
+            Self::Zenoh($x) => $call.map($ty::Zenoh),
         }
     };
 }
@@ -236,8 +237,7 @@ impl Node {
         name: &str,
         mode: Mode,
     ) -> Result<DataService<T>, Error> {
-        type Wrapped<T> = DataService<T>;
-        wrap!(self, n => n.data_service::<T>(name, mode))
+        wrap!(self, DataService, n => n.data_service::<T>(name, mode))
     }
 
     /// The control topic of one participant (orchestrator -> participant).
@@ -246,8 +246,7 @@ impl Node {
         name: &str,
         mode: Mode,
     ) -> Result<MessageService<crate::Command>, Error> {
-        type Wrapped = MessageService<crate::Command>;
-        wrap!(self, n => n.control_service(name, mode))
+        wrap!(self, MessageService, n => n.control_service(name, mode))
     }
 
     /// The status topic of one participant (participant -> orchestrator).
@@ -256,86 +255,60 @@ impl Node {
         name: &str,
         mode: Mode,
     ) -> Result<MessageService<crate::Status>, Error> {
-        type Wrapped = MessageService<crate::Status>;
-        wrap!(self, n => n.status_service(name, mode))
+        wrap!(self, MessageService, n => n.status_service(name, mode))
     }
 
     /// An event service.
     pub(crate) fn event_service(&self, name: &str, mode: Mode) -> Result<EventService, Error> {
-        type Wrapped = EventService;
-        wrap!(self, n => n.event_service(name, mode))
+        wrap!(self, EventService, n => n.event_service(name, mode))
     }
 }
 
 impl<T: Payload> DataService<T> {
     /// The publisher, sized for `capacity` elements per sample.
     pub(crate) fn writer(&self, capacity: usize) -> Result<ArrayWriter<T>, Failure> {
-        match self {
-            Self::Ipc(s) => s.writer(capacity).map(ArrayWriter::Ipc),
-            Self::Zenoh(s) => s.writer(capacity).map(ArrayWriter::Zenoh),
-        }
+        wrap!(self, ArrayWriter, s => s.writer(capacity))
     }
 
     /// The subscriber.
     pub(crate) fn reader(&self) -> Result<ArrayReader<T>, Failure> {
-        match self {
-            Self::Ipc(s) => s.reader().map(ArrayReader::Ipc),
-            Self::Zenoh(s) => s.reader().map(ArrayReader::Zenoh),
-        }
+        wrap!(self, ArrayReader, s => s.reader())
     }
 }
 
 impl<M: Payload> MessageService<M> {
     /// The publisher.
     pub(crate) fn writer(&self) -> Result<MessageWriter<M>, Failure> {
-        match self {
-            Self::Ipc(s) => s.writer().map(MessageWriter::Ipc),
-            Self::Zenoh(s) => s.writer().map(MessageWriter::Zenoh),
-        }
+        wrap!(self, MessageWriter, s => s.writer())
     }
 
     /// The subscriber.
     pub(crate) fn reader(&self) -> Result<MessageReader<M>, Failure> {
-        match self {
-            Self::Ipc(s) => s.reader().map(MessageReader::Ipc),
-            Self::Zenoh(s) => s.reader().map(MessageReader::Zenoh),
-        }
+        wrap!(self, MessageReader, s => s.reader())
     }
 
     /// The topic's publisher, once one exists.
     pub(crate) fn publisher_peer(&self) -> Option<PeerId> {
-        match self {
-            Self::Ipc(s) => s.publisher_peer().map(PeerId::Ipc),
-            Self::Zenoh(s) => s.publisher_peer().map(PeerId::Zenoh),
-        }
+        wrap!(self, PeerId, s => s.publisher_peer())
     }
 }
 
 impl EventService {
     /// A notifier.
     pub(crate) fn notifier(&self) -> Result<Notifier, Failure> {
-        match self {
-            Self::Ipc(s) => s.notifier().map(Notifier::Ipc),
-            Self::Zenoh(s) => s.notifier().map(Notifier::Zenoh),
-        }
+        wrap!(self, Notifier, s => s.notifier())
     }
 
     /// A listener.
     pub(crate) fn listener(&self) -> Result<Listener, Failure> {
-        match self {
-            Self::Ipc(s) => s.listener().map(Listener::Ipc),
-            Self::Zenoh(s) => s.listener().map(Listener::Zenoh),
-        }
+        wrap!(self, Listener, s => s.listener())
     }
 }
 
 impl<T: Payload> ArrayWriter<T> {
     /// Loans a sample of `count` elements (at most the capacity the writer was made for).
     pub(crate) fn loan(&self, count: usize) -> Result<Loan<T>, Failure> {
-        match self {
-            Self::Ipc(w) => w.loan(count).map(Loan::Ipc),
-            Self::Zenoh(w) => w.loan(count).map(Loan::Zenoh),
-        }
+        wrap!(self, Loan, w => w.loan(count))
     }
 }
 
@@ -352,10 +325,7 @@ impl<T: Payload> Loan<T> {
 
     /// Sends the sample (header and elements as they are now).
     pub(crate) fn send(self) -> Result<(), Failure> {
-        match self {
-            Self::Ipc(l) => l.send(),
-            Self::Zenoh(l) => l.send(),
-        }
+        forward!(self, l => l.send())
     }
 }
 
@@ -384,47 +354,32 @@ impl<T: Payload> ArraySample<T> {
 impl<M: Payload> MessageWriter<M> {
     /// Sends a copy of `m`.
     pub(crate) fn send(&self, m: M) -> Result<(), Failure> {
-        match self {
-            Self::Ipc(w) => w.send(m),
-            Self::Zenoh(w) => w.send(m),
-        }
+        forward!(self, w => w.send(m))
     }
 }
 
 impl<M: Payload> MessageReader<M> {
     /// A copy of the next message, if one arrived.
     pub(crate) fn receive(&self) -> Result<Option<M>, Failure> {
-        match self {
-            Self::Ipc(r) => r.receive(),
-            Self::Zenoh(r) => r.receive(),
-        }
+        forward!(self, r => r.receive())
     }
 }
 
 impl Notifier {
     /// Wakes the listeners (default event id).
     pub(crate) fn notify(&self) -> Result<(), Failure> {
-        match self {
-            Self::Ipc(n) => n.notify(),
-            Self::Zenoh(n) => n.notify(),
-        }
+        forward!(self, n => n.notify())
     }
 
     /// Wakes the listeners with event id `id`.
     pub(crate) fn notify_with(&self, id: usize) -> Result<(), Failure> {
-        match self {
-            Self::Ipc(n) => n.notify_with(id),
-            Self::Zenoh(n) => n.notify_with(id),
-        }
+        forward!(self, n => n.notify_with(id))
     }
 }
 
 impl Listener {
     /// Sleeps until a notification or `timeout`.
     pub(crate) fn wait(&self, timeout: Duration) -> Result<(), Failure> {
-        match self {
-            Self::Ipc(l) => l.wait(timeout),
-            Self::Zenoh(l) => l.wait(timeout),
-        }
+        forward!(self, l => l.wait(timeout))
     }
 }
