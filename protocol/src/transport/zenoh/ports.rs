@@ -119,6 +119,26 @@ fn values_from<T: Payload>(bytes: &[u8], n: usize) -> Vec<T> {
     }
 }
 
+/// One wire value read from `bytes` (which holds exactly its bytes, at any alignment).
+fn value_from<T: Payload>(bytes: &[u8]) -> T {
+    assert_eq!(bytes.len(), size_of::<T>());
+    // SAFETY: `bytes` holds size_of::<T>() bytes, read unaligned; a WireType accepts every bit
+    // pattern.
+    unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) }
+}
+
+/// `n` wire values of all-zero bytes.
+fn zeroed<T: Payload>(n: usize) -> Vec<T> {
+    let mut v: Vec<T> = Vec::with_capacity(n);
+    // SAFETY: the capacity holds n values, all their bytes are zeroed before the length is set,
+    // and a WireType accepts every bit pattern.
+    unsafe {
+        std::ptr::write_bytes(v.as_mut_ptr(), 0, n);
+        v.set_len(n);
+    }
+    v
+}
+
 /// Publisher of an array topic.
 pub(crate) struct ArrayWriter<T: Payload> {
     publisher: Arc<Matched>,
@@ -145,7 +165,7 @@ impl<T: Payload> ArrayWriter<T> {
     pub(crate) fn loan(&self, count: usize) -> Result<Loan<T>, Failure> {
         Ok(Loan {
             header: DataHeader::default(),
-            data: values_from(&vec![0u8; count * size_of::<T>()], count),
+            data: zeroed(count),
             publisher: self.publisher.clone(),
         })
     }
@@ -202,7 +222,7 @@ impl<T: Payload> ArrayReader<T> {
                 size_of::<T>()
             )));
         }
-        let header = values_from::<DataHeader>(&bytes[..h], 1)[0];
+        let header = value_from::<DataHeader>(&bytes[..h]);
         let n = (bytes.len() - h) / size_of::<T>();
         Ok(Some(ArraySample {
             header,
@@ -273,7 +293,7 @@ impl<M: Payload> MessageReader<M> {
                 size_of::<M>()
             )));
         }
-        Ok(Some(values_from::<M>(&bytes, 1)[0]))
+        Ok(Some(value_from::<M>(&bytes)))
     }
 }
 
