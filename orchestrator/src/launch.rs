@@ -6,6 +6,7 @@
 //! run in order), with stdout and stderr in `logs/<role>.log`, and with the parent-death signal
 //! set to SIGKILL (so it cannot outlive an orchestrator that was killed).
 
+use std::ffi::OsString;
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -56,6 +57,25 @@ pub fn command_line(
     }
 }
 
+/// What follows a participant's command line (PROTOCOL.md §1): `--run ID --role ROLE --config
+/// SCENARIO --out DIR`, then `extra` (the transport's arguments).
+pub fn participant_args(
+    role: Role,
+    run: &RunId,
+    scenario: &Path,
+    out: &Path,
+    extra: &[String],
+) -> Vec<OsString> {
+    let mut a: Vec<OsString> = ["--run", run.as_str(), "--role", role.as_str(), "--config"]
+        .map(OsString::from)
+        .to_vec();
+    a.push(scenario.into());
+    a.push("--out".into());
+    a.push(out.into());
+    a.extend(extra.iter().map(OsString::from));
+    a
+}
+
 /// How a participant is started, besides its command line and paths.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SpawnOptions<'a> {
@@ -95,15 +115,7 @@ impl Participant {
             .map_err(|e| format!("cannot open {}: {e}", log.display()))?;
         let mut cmd = Command::new(&cmdline[0]);
         cmd.args(&cmdline[1..])
-            .arg("--run")
-            .arg(run.as_str())
-            .arg("--role")
-            .arg(role.as_str())
-            .arg("--config")
-            .arg(scenario)
-            .arg("--out")
-            .arg(out)
-            .args(extra_args)
+            .args(participant_args(role, run, scenario, out, extra_args))
             .stdin(Stdio::null())
             .stdout(log_file)
             .stderr(log_err)

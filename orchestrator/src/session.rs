@@ -171,19 +171,18 @@ fn start_participants(
     let out = &opts.out;
     for role in Role::ALL {
         if sc.transport.attach[role.index()] {
-            let cmdline = cmdlines[role.index()].clone();
-            let mut line = cmdline;
-            line.extend([
-                "--run".into(),
-                opts.run_id.to_string(),
-                "--role".into(),
-                role.to_string(),
-                "--config".into(),
-                sc.path.to_string_lossy().into_owned(),
-                "--out".into(),
-                out.join(role.as_str()).to_string_lossy().into_owned(),
-            ]);
-            line.extend(sc.transport.participant_args.iter().cloned());
+            let mut line = cmdlines[role.index()].clone();
+            line.extend(
+                launch::participant_args(
+                    role,
+                    &opts.run_id,
+                    &sc.path,
+                    &out.join(role.as_str()),
+                    &sc.transport.participant_args,
+                )
+                .iter()
+                .map(|a| a.to_string_lossy().into_owned()),
+            );
             // The command line ends the line (no fields after it), so that it can be copied.
             tracing::info!(
                 "waiting for the {role} participant to attach; start it on its host with: {}",
