@@ -130,7 +130,11 @@ fn zenoh_transport(z: &Spanned<ZenohTable>, dir: &Path) -> Result<RunTransport, 
                 certificate: path(cert),
                 private_key: path(key),
             }),
-            Some([path(ca), path(pcert), path(pkey)]),
+            Some(TlsFiles {
+                root_ca: path(ca),
+                certificate: path(pcert),
+                private_key: path(pkey),
+            }),
         ),
         _ if given == 0 => (None, None),
         _ => {
@@ -147,12 +151,8 @@ fn zenoh_transport(z: &Spanned<ZenohTable>, dir: &Path) -> Result<RunTransport, 
     };
     let participant = ZenohSettings {
         listen: Vec::new(),
-        connect: connect.clone(),
-        tls: participant_tls.as_ref().map(|[ca, c, k]| TlsFiles {
-            root_ca: ca.clone(),
-            certificate: c.clone(),
-            private_key: k.clone(),
-        }),
+        connect,
+        tls: participant_tls,
     };
     // Checked now, so that a typo is a scenario error, not a failed start. The participants'
     // files may live on their own hosts: only their endpoints are checked here.
@@ -160,14 +160,14 @@ fn zenoh_transport(z: &Spanned<ZenohTable>, dir: &Path) -> Result<RunTransport, 
         .and_then(|()| participant.check_endpoints())
         .map_err(|m| (Some(z.span()), format!("[simulation.zenoh]: {m}")))?;
     let mut args = vec!["--transport".to_string(), "zenoh".to_string()];
-    for c in &connect {
+    for c in &participant.connect {
         args.extend(["--zenoh-connect".to_string(), c.clone()]);
     }
-    if let Some([ca, c, k]) = &participant_tls {
+    if let Some(t) = &participant.tls {
         for (flag, p) in [
-            ("--zenoh-tls-ca", ca),
-            ("--zenoh-tls-cert", c),
-            ("--zenoh-tls-key", k),
+            ("--zenoh-tls-ca", &t.root_ca),
+            ("--zenoh-tls-cert", &t.certificate),
+            ("--zenoh-tls-key", &t.private_key),
         ] {
             args.extend([flag.to_string(), p.to_string_lossy().into_owned()]);
         }

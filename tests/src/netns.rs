@@ -157,11 +157,7 @@ impl Hosts {
     pub fn command_in_b(&self, program: &str) -> String {
         let mut c = Hosts::exec_in(&self.b);
         c.push(program.to_string());
-        let quoted: Vec<String> = c
-            .iter()
-            .map(|a| format!("\"{}\"", a.replace('\\', "\\\\").replace('"', "\\\"")))
-            .collect();
-        format!("command = [{}]", quoted.join(", "))
+        format!("command = {}", toml::Value::from(c))
     }
 
     /// Asserts that no process is left in either namespace (waiting up to 2 s for processes
