@@ -1,9 +1,11 @@
 //! (a) One contact between two ~20-face ballast stones (intersection, volume, centroid, normal), and between
 //! two 50-triangle random hulls (stones we did not design); a face-face cube pair and a separated
-//! (SAT-rejected) stone pair are measured in the same run as baselines.
+//! (SAT-rejected) stone pair are measured in the same run as baselines. Each cold (a first query: clip)
+//! and, for the two stone pairs, warm (`_warm`: the pair's structure kept from the previous query and
+//! certified, as in a persistent contact; `dem::contact::topology`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use dem::contact::geometry::{Placed, Scratch, poly_poly};
+use dem::contact::geometry::{Placed, Scratch, WarmStart, poly_poly, poly_poly_warm};
 use dem::contact::overlap_search::ReferencePair;
 use dem::contact::sat::{SepAxis, separated};
 use dem::geom::Polyhedron;
@@ -30,6 +32,11 @@ fn bench(c: &mut Criterion) {
     c.bench_function("contact/stone_pair", |bch| {
         bch.iter(|| poly_poly(black_box(&pa), black_box(&pb), &mut s))
     });
+    let mut warm = WarmStart::default();
+    poly_poly_warm(&pa, &pb, &mut warm, &mut s);
+    c.bench_function("contact/stone_pair_warm", |bch| {
+        bch.iter(|| poly_poly_warm(black_box(&pa), black_box(&pb), &mut warm, &mut s))
+    });
 
     let hulls = ReferencePair::random_hulls().unwrap();
     let (ha, hb) = hulls.placed();
@@ -42,6 +49,12 @@ fn bench(c: &mut Criterion) {
     );
     c.bench_function("contact/hull_pair", |bch| {
         bch.iter(|| poly_poly(black_box(&ha), black_box(&hb), &mut s))
+    });
+    let mut warm = WarmStart::default();
+    poly_poly_warm(&ha, &hb, &mut warm, &mut s);
+    eprintln!("hull pair structure kept: {}", warm.topology.is_some());
+    c.bench_function("contact/hull_pair_warm", |bch| {
+        bch.iter(|| poly_poly_warm(black_box(&ha), black_box(&hb), &mut warm, &mut s))
     });
 
     let cube = Polyhedron::from_vertices(

@@ -184,8 +184,10 @@ fn bench_steps(c: &mut Criterion, name: &str, bed: &Scene) {
             .build()
             .unwrap();
         let mut s = bed.clone();
+        // The whole loop runs inside the pool, as the solvers run theirs (cosim_util::threads): from
+        // outside, every step would also pay for waking a worker and sleeping until it is done.
         g.bench_function(format!("step_{threads}_thread"), |b| {
-            b.iter(|| pool.install(|| s.step(dt)))
+            pool.install(|| b.iter(|| s.step(dt)))
         });
     }
     g.finish();
@@ -202,7 +204,7 @@ fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("bed5000");
     g.sample_size(10);
     g.bench_function("broad_phase_1_thread", |b| {
-        b.iter(|| pool.install(|| s.rebuild_pairs()))
+        pool.install(|| b.iter(|| s.rebuild_pairs()))
     });
     g.finish();
     bench_steps(c, "hull200", &hull200());

@@ -12,7 +12,7 @@ use crate::scene::Scene;
 /// Format of a cached bed file; part of the cache key. The key holds the configuration, not the code: bump this
 /// whenever the scene's serialisation, the stone generator, the packing or the settling changes what a given
 /// configuration deposits, or stale beds would be reused.
-const BED_VERSION: u32 = 2;
+const BED_VERSION: u32 = 3;
 
 /// `[dem.deposition]`: settle the stones before the run (and cache the result).
 #[derive(Debug, Clone, Deserialize)]

@@ -1,9 +1,9 @@
 //! Persistent contact pairs and their evaluation (narrow phase + law) for one step.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::contact::geometry::{ContactGeom, Facets, NO_FACET, Placed, Scratch};
+use crate::contact::geometry::{ContactGeom, Placed, Scratch, WarmStart};
 use crate::contact::law::{ContactForce, RelKin, ShearState, volumetric};
 use crate::contact::material::PairMaterial;
 use crate::contact::sat::SepAxis;
@@ -44,8 +44,8 @@ pub struct Pair {
     pub a: u32,
     pub other: Other,
     pub sep: SepAxis,
-    /// B's faces that bounded the overlap at the last step (stone pairs), clipped first next time.
-    pub facets: Facets,
+    /// What the pair kept of its last overlap (stone pairs), for the next step's query.
+    pub warm: WarmStart,
     pub shear: ShearState,
     pub result: Option<PairResult>,
 }
@@ -56,7 +56,7 @@ impl Pair {
             a,
             other,
             sep: SepAxis::None,
-            facets: [NO_FACET; 4],
+            warm: WarmStart::default(),
             shear: ShearState::default(),
             result: None,
         }
@@ -70,6 +70,8 @@ impl Pair {
 pub struct World<'a> {
     pub shapes: &'a [Polyhedron],
     pub bodies: &'a [Body],
+    /// Each body's rotation matrix (`Body::rot`).
+    pub rots: &'a [Matrix3<f64>],
     pub walls: &'a [Wall],
     pub fem: &'a FemSurface,
     /// Combined material of groups (i, j): `pair_mat[i * n + j]`.
@@ -83,7 +85,7 @@ fn placed<'a>(w: &World<'a>, i: u32) -> Placed<'a> {
     Placed {
         shape: &w.shapes[b.shape as usize],
         pos: b.pos,
-        rot: b.rot(),
+        rot: w.rots[i as usize],
     }
 }
 
@@ -113,7 +115,7 @@ fn contact(w: &World, p: &mut Pair, s: &mut Scratch) -> Option<(ContactGeom, Cou
                 &placed(w, j),
                 p.shear.active,
                 &mut p.sep,
-                &mut p.facets,
+                &mut p.warm,
                 s,
             )?;
             let m_eff = match (ba.motion, bb.motion) {
@@ -132,7 +134,7 @@ fn contact(w: &World, p: &mut Pair, s: &mut Scratch) -> Option<(ContactGeom, Cou
         }
         Other::Wall(k) => {
             let wall = &w.walls[k as usize];
-            let g = stone_wall(&pa, wall, s)?;
+            let g = stone_wall(&pa, wall, &mut p.warm, s)?;
             let b = Counterpart {
                 material: wall.material,
                 velocity: Vector3::zeros(),

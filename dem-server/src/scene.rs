@@ -2,7 +2,7 @@
 
 use std::cell::RefCell;
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +68,75 @@ pub struct Scene {
     pub torques: Vec<Vector3<f64>>,
     /// Number of broad-phase rebuilds so far.
     pub rebuilds: u64,
+    /// Each body's rotation matrix at the current step, computed once for all its pairs (not state).
+    #[serde(skip)]
+    rots: Vec<Matrix3<f64>>,
+    /// The pairs of each body, derived from `pairs` (not state).
+    #[serde(skip)]
+    incidence: Incidence,
+}
+
+/// The pairs incident to each body, in pair order (compressed rows): each body's contact force is summed
+/// over them in parallel, in exactly the order, and so to exactly the bits, of one pass over all pairs.
+#[derive(Clone, Debug, Default)]
+struct Incidence {
+    /// Body i's pairs are `pairs[start[i]..start[i + 1]]`.
+    start: Vec<u32>,
+    pairs: Vec<u32>,
+    /// (broad-phase rebuilds, pair count, body count) it was built for.
+    key: (u64, usize, usize),
+}
+
+impl Incidence {
+    fn of(pairs: &[Pair], nb: usize, key: (u64, usize, usize)) -> Incidence {
+        let other = |p: &Pair| match p.other {
+            Other::Body(j) => Some(j as usize),
+            _ => None,
+        };
+        let mut start = vec![0u32; nb + 1];
+        for p in pairs {
+            start[p.a as usize + 1] += 1;
+            if let Some(j) = other(p) {
+                start[j + 1] += 1;
+            }
+        }
+        for i in 0..nb {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![0u32; start[nb] as usize];
+        for (k, p) in pairs.iter().enumerate() {
+            for i in std::iter::once(p.a as usize).chain(other(p)) {
+                list[fill[i] as usize] = k as u32;
+                fill[i] += 1;
+            }
+        }
+        Incidence {
+            start,
+            pairs: list,
+            key,
+        }
+    }
+
+    /// Contact force (N) and torque about `pos` (N·m, world) on body i from its evaluated pairs.
+    fn load(&self, pairs: &[Pair], i: usize, pos: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let (mut f, mut t) = (Vector3::zeros(), Vector3::zeros());
+        for &k in &self.pairs[self.start[i] as usize..self.start[i + 1] as usize] {
+            let p = &pairs[k as usize];
+            let Some(r) = &p.result else { continue };
+            let fk = r.fn_ + r.fs;
+            let moment = (r.centroid - pos).cross(&fk) + r.torque;
+            // Stone a receives the reaction, the other stone the force.
+            if p.a as usize == i {
+                f -= fk;
+                t -= moment;
+            } else {
+                f += fk;
+                t += moment;
+            }
+        }
+        (f, t)
+    }
 }
 
 impl Scene {
@@ -107,6 +176,8 @@ impl Scene {
             forces: Vec::new(),
             torques: Vec::new(),
             rebuilds: 0,
+            rots: Vec::new(),
+            incidence: Incidence::default(),
         };
         s.update_pair_materials();
         Ok(s)
@@ -286,7 +357,12 @@ impl Scene {
         let half = 0.5 * self.margin;
         let bodies_moved = self.bodies.iter().enumerate().any(|(i, b)| {
             let r = self.shapes[b.shape as usize].radius;
-            (b.pos - self.build_pos[i]).norm() + r * b.ori.angle_to(&self.build_ori[i]) > half
+            let shift = (b.pos - self.build_pos[i]).norm();
+            // The turn θ = 2·acos|w| (w the quaternions' dot product) is at most π·sin(θ/2) = π·√(1 − w²):
+            // a bound without the arc cosine decides for nearly every body.
+            let w = b.ori.coords.dot(&self.build_ori[i].coords).abs().min(1.0);
+            shift + r * std::f64::consts::PI * (1.0 - w * w).sqrt() > half
+                && shift + r * b.ori.angle_to(&self.build_ori[i]) > half
         });
         bodies_moved
             || self
@@ -358,18 +434,38 @@ impl Scene {
         self.rebuilds += 1;
     }
 
-    /// Evaluates all pairs for step size dt (geometry + law), in parallel; deterministic for any thread count
-    /// because each pair is evaluated independently and forces are summed afterwards in pair order.
+    /// Evaluates all pairs for step size dt (geometry + law), in parallel, and sums each body's contact force
+    /// and torque (`forces`, `torques`) and the FEM's nodal forces; deterministic for any thread count
+    /// because each pair is evaluated independently and every sum runs in pair order.
     pub fn compute_contacts(&mut self, dt: f64) {
+        self.evaluate_pairs(dt);
+        self.fem_loads();
+        let nb = self.bodies.len();
+        self.forces.resize(nb, Vector3::zeros());
+        self.torques.resize(nb, Vector3::zeros());
+        let (pairs, incidence, bodies) = (&self.pairs, &self.incidence, &self.bodies);
+        self.forces
+            .par_iter_mut()
+            .zip(self.torques.par_iter_mut())
+            .enumerate()
+            .with_min_len(64)
+            .for_each(|(i, (f, t))| (*f, *t) = incidence.load(pairs, i, bodies[i].pos));
+    }
+
+    /// The broad phase when due, then every pair's geometry and law for step size dt, in parallel.
+    fn evaluate_pairs(&mut self, dt: f64) {
         if self.needs_rebuild() {
             self.rebuild_pairs();
         }
         if self.pair_mat.len() != self.materials.len().pow(2) {
             self.update_pair_materials();
         }
+        self.rots.clear();
+        self.rots.extend(self.bodies.iter().map(|b| b.rot()));
         let world = World {
             shapes: &self.shapes,
             bodies: &self.bodies,
+            rots: &self.rots,
             walls: &self.walls,
             fem: &self.fem,
             pair_mat: &self.pair_mat,
@@ -379,48 +475,51 @@ impl Scene {
         self.pairs.par_iter_mut().with_min_len(64).for_each(|p| {
             SCRATCH.with(|s| evaluate(&world, p, &mut s.borrow_mut()));
         });
-        let nb = self.bodies.len();
-        self.forces.clear();
-        self.forces.resize(nb, Vector3::zeros());
-        self.torques.clear();
-        self.torques.resize(nb, Vector3::zeros());
+        let key = (self.rebuilds, self.pairs.len(), self.bodies.len());
+        if self.incidence.key != key {
+            self.incidence = Incidence::of(&self.pairs, self.bodies.len(), key);
+        }
+    }
+
+    /// The FEM's nodal forces from the evaluated stone–triangle pairs, in pair order.
+    fn fem_loads(&mut self) {
         self.fem
             .nodal_forces
             .iter_mut()
             .for_each(|f| *f = Vector3::zeros());
         for p in &self.pairs {
-            let Some(r) = &p.result else { continue };
+            let (Some(r), Other::Tri(k)) = (&p.result, p.other) else {
+                continue;
+            };
             let f = r.fn_ + r.fs;
-            let a = p.a as usize;
-            self.forces[a] -= f;
-            self.torques[a] -= (r.centroid - self.bodies[a].pos).cross(&f) + r.torque;
-            match p.other {
-                Other::Body(j) => {
-                    let j = j as usize;
-                    self.forces[j] += f;
-                    self.torques[j] += (r.centroid - self.bodies[j].pos).cross(&f) + r.torque;
-                }
-                Other::Tri(k) => {
-                    let tri = self.fem.triangles[k as usize];
-                    let couple = self.fem.couple(k as usize, &r.torque);
-                    for ((node, w), c) in tri.iter().zip(r.weights).zip(couple) {
-                        self.fem.nodal_forces[*node as usize] += f * w + c;
-                    }
-                }
-                Other::Wall(_) => {}
+            let tri = self.fem.triangles[k as usize];
+            let couple = self.fem.couple(k as usize, &r.torque);
+            for ((node, w), c) in tri.iter().zip(r.weights).zip(couple) {
+                self.fem.nodal_forces[*node as usize] += f * w + c;
             }
         }
     }
 
-    /// One DEM step of size dt (s) with the FEM particles held at their current kinematics.
+    /// One DEM step of size dt (s) with the FEM particles held at their current kinematics. Each body's
+    /// contact force is summed and the body advanced in the same parallel pass (one wake-up of the workers
+    /// fewer than summing first).
     pub fn step(&mut self, dt: f64) {
-        self.compute_contacts(dt);
+        self.evaluate_pairs(dt);
+        self.fem_loads();
+        let nb = self.bodies.len();
+        self.forces.resize(nb, Vector3::zeros());
+        self.torques.resize(nb, Vector3::zeros());
         let (g, lambda) = (self.gravity, self.damping);
+        let (pairs, incidence) = (&self.pairs, &self.incidence);
         self.bodies
             .par_iter_mut()
-            .zip(self.forces.par_iter().zip(self.torques.par_iter()))
-            .with_min_len(256)
-            .for_each(|(b, (f, t))| advance(b, *f, *t, g, lambda, dt));
+            .zip(self.forces.par_iter_mut().zip(self.torques.par_iter_mut()))
+            .enumerate()
+            .with_min_len(64)
+            .for_each(|(i, (b, (f, t)))| {
+                (*f, *t) = incidence.load(pairs, i, b.pos);
+                advance(b, *f, *t, g, lambda, dt);
+            });
         self.time += dt;
         self.step_count += 1;
     }
@@ -482,4 +581,62 @@ pub struct Monitors {
     /// Linear momentum of the free stones, Σ m·v (kg·m/s): with the forces on the FEM, the
     /// impulse balance of a coupled run.
     pub momentum: Vector3<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ballast::generator::lattice_placements;
+    use crate::ballast::random_hull::{HullSpec, random_hulls};
+    use crate::wall::box_walls;
+    use rand::SeedableRng;
+
+    /// Each body's force and torque summed over its own pairs in parallel ([`Incidence`]) are bit for bit
+    /// those of one sequential pass over all pairs in pair order (the summation this replaced), on a
+    /// heap of 60 random hulls dropping into a box, checked at every step for 12 000 steps (0.27 s), across
+    /// broad-phase rebuilds. Exact equality: the two perform the same floating-point operations in the
+    /// same order.
+    #[test]
+    fn per_body_sums_equal_the_sequential_pass_bit_for_bit() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let stones = random_hulls(&mut rng, &HullSpec::default(), 60).unwrap();
+        let (lo, hi) = (Vector3::zeros(), Vector3::new(0.15, 0.15, 1.0));
+        let places = lattice_placements(&mut rng, &stones, lo, hi);
+        let mats = vec![Material::new("ballast", 1e10, 1e-4, 0.6, 2700.0)];
+        let mut s = Scene::new(mats, Vector3::new(0.0, 0.0, -9.81), 0.3, 0.002).unwrap();
+        for w in box_walls(lo, hi, true, 0) {
+            s.add_wall(w);
+        }
+        for (p, pl) in stones.into_iter().zip(places) {
+            s.add_body(p, pl, 0);
+        }
+        let dt = s.critical_dt();
+        let mut contacts = 0;
+        for _ in 0..12_000 {
+            let before: Vec<Vector3<f64>> = s.bodies.iter().map(|b| b.pos).collect();
+            s.step(dt);
+            let nb = s.bodies.len();
+            let (mut f, mut t) = (vec![Vector3::zeros(); nb], vec![Vector3::zeros(); nb]);
+            for p in &s.pairs {
+                let Some(r) = &p.result else { continue };
+                contacts += 1;
+                let fk = r.fn_ + r.fs;
+                let a = p.a as usize;
+                f[a] -= fk;
+                t[a] -= (r.centroid - before[a]).cross(&fk) + r.torque;
+                if let Other::Body(j) = p.other {
+                    let j = j as usize;
+                    f[j] += fk;
+                    t[j] += (r.centroid - before[j]).cross(&fk) + r.torque;
+                }
+            }
+            assert_eq!(f, s.forces);
+            assert_eq!(t, s.torques);
+        }
+        assert!(
+            s.rebuilds > 1 && contacts > 100_000,
+            "{} rebuilds, {contacts} contacts",
+            s.rebuilds
+        );
+    }
 }

@@ -18,9 +18,11 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::topology::{self, Partner, Relative, Topology};
 use crate::geom::Polyhedron;
 use crate::geom::clip::{B_BIT, ClipOutcome, ClipPoly, is_b, label_b};
 use crate::geom::normal::SegmentFit;
+use serde::{Deserialize, Serialize};
 
 /// A polyhedron placed in the world: local point p is at `rot * p + pos`.
 #[derive(Clone, Copy)]
@@ -59,6 +61,7 @@ pub const SNAP_REL: f64 = 1e-12;
 #[derive(Default, Clone, Debug)]
 pub struct Scratch {
     pub poly: ClipPoly,
+    placed: topology::Placed,
     planes: Vec<(Vector3<f64>, f64)>,
     order: Vec<u32>,
     queued: Vec<bool>,
@@ -85,31 +88,82 @@ pub type Facets = [u32; 4];
 /// An empty slot of [`Facets`].
 pub const NO_FACET: u32 = u32::MAX;
 
-/// Contact of two polyhedra, or `None` when they do not overlap.
-pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<ContactGeom> {
-    poly_poly_warm(a, b, &mut [NO_FACET; 4], scratch)
+/// What a persistent stone pair keeps of its last overlap for the next step ([`poly_poly_warm`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WarmStart {
+    /// B's faces that bounded the overlap.
+    pub facets: Facets,
+    /// The overlap's structure, when it was in general position.
+    pub topology: Option<Topology>,
 }
 
-/// [`poly_poly`] that clips by B's faces `facets` first and replaces them by those bounding the overlap
-/// now. In a persistent contact these are the faces that bound it again, so the clips by the other
-/// planes find little or nothing to cut and mostly stop at the bounding-box test. The order of the clips
-/// changes the result only by round-off.
+impl Default for WarmStart {
+    fn default() -> Self {
+        WarmStart {
+            facets: [NO_FACET; 4],
+            topology: None,
+        }
+    }
+}
+
+/// Contact of two polyhedra, or `None` when they do not overlap.
+pub fn poly_poly(a: &Placed, b: &Placed, scratch: &mut Scratch) -> Option<ContactGeom> {
+    poly_poly_with(a, b, None, scratch)
+}
+
+/// [`poly_poly`] for a persistent pair, warm-started from what `warm` kept of the last step's overlap, and
+/// `warm` updated. When the overlap's structure was kept and still certifies ([`Topology::rebuild`]), the
+/// overlap is rebuilt from it without clipping. Otherwise A is clipped by B's faces `warm.facets` first: in a
+/// persistent contact these bound the overlap again, so the clips by the other planes find little or nothing
+/// to cut and mostly stop at the bounding-box test. Either way the result differs from a cold query by
+/// round-off only.
 pub fn poly_poly_warm(
     a: &Placed,
     b: &Placed,
-    facets: &mut Facets,
+    warm: &mut WarmStart,
+    scratch: &mut Scratch,
+) -> Option<ContactGeom> {
+    poly_poly_with(a, b, Some(warm), scratch)
+}
+
+fn poly_poly_with(
+    a: &Placed,
+    b: &Placed,
+    mut warm: Option<&mut WarmStart>,
     scratch: &mut Scratch,
 ) -> Option<ContactGeom> {
     let rel = b.pos - a.pos;
     if rel.norm() > a.shape.radius + b.shape.radius {
+        if let Some(w) = warm {
+            w.topology = None;
+        }
         return None;
     }
     // Work in A's local frame: B's planes are rotated by R_Aᵀ R_B, A's vertices are used as stored.
     let rel_l = a.rot.transpose() * rel;
     let r_ab = a.rot.transpose() * b.rot;
+    let rel_b = r_ab.transpose() * rel_l;
+    let partner = Partner::Polyhedron(b.shape, Relative { r_ab, rel_l, rel_b });
+    if let Some(w) = warm.as_deref_mut()
+        && let Some(t) = &w.topology
+    {
+        if t.rebuild(a.shape, &partner, &mut scratch.poly, &mut scratch.placed)
+            && let Some(g) = measure(
+                &scratch.poly,
+                a,
+                rel_l,
+                NormalRule::VisibleEdges,
+                Vector3::zeros(),
+            )
+        {
+            w.facets = b_facets(t.b_faces());
+            return Some(g)
+                .filter(|g| g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9));
+        }
+        w.topology = None;
+    }
     // A plane's offset from A's centre is d + (R n)·x_B = d + n·(Rᵀ x_B) in B's frame; only planes that
     // can cut A's bounding sphere need their normal rotated (the others are skipped unread).
-    let rel_b = r_ab.transpose() * rel_l;
     let reach = a.shape.radius + SNAP_REL * a.shape.radius;
     scratch.planes.clear();
     scratch
@@ -123,6 +177,8 @@ pub fn poly_poly_warm(
             }
         }));
     let planes = std::mem::take(&mut scratch.planes);
+    let no_facets = [NO_FACET; 4];
+    let facets = warm.as_deref().map_or(&no_facets, |w| &w.facets);
     let g = clip_by_planes(
         a,
         &planes,
@@ -130,20 +186,48 @@ pub fn poly_poly_warm(
         rel_l,
         NormalRule::VisibleEdges,
         Vector3::zeros(),
-        Some((b.shape, &*facets)),
+        Some((b.shape, facets)),
     );
     scratch.planes = planes;
-    let g = g?;
-    *facets = [NO_FACET; 4];
+    let Some(w) = warm else {
+        return g.filter(|g| g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9));
+    };
+    let Some(g) = g else {
+        w.topology = None;
+        return None;
+    };
+    w.facets = b_facets(
+        scratch
+            .poly
+            .faces
+            .iter()
+            .filter(|f| is_b(f.label))
+            .map(|f| f.label & !B_BIT),
+    );
+    keep_structure(w, &scratch.poly, a.shape, Some(b.shape));
+    (g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9)).then_some(g)
+}
+
+/// Keeps the structure of the overlap `p` of A and B (`None`: a half-space) in `w`, when it is in general
+/// position; reuses `w`'s buffers.
+fn keep_structure(w: &mut WarmStart, p: &ClipPoly, a: &Polyhedron, b: Option<&Polyhedron>) {
+    let mut t = w.topology.take().unwrap_or_default();
+    if t.extract(p, a, b) {
+        w.topology = Some(t);
+    }
+}
+
+/// The first four distinct faces of `faces`.
+fn b_facets(faces: impl Iterator<Item = u32>) -> Facets {
+    let mut facets = [NO_FACET; 4];
     let mut k = 0;
-    for f in scratch.poly.faces.iter().filter(|f| is_b(f.label)) {
-        let j = f.label & !B_BIT;
+    for j in faces {
         if k < 4 && !facets[..k].contains(&j) {
             facets[k] = j;
             k += 1;
         }
     }
-    (g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9)).then_some(g)
+    facets
 }
 
 /// Contact of polyhedron A with the convex region {x : nⱼ·x ≤ dⱼ} given by world-frame planes (walls, FEM
@@ -172,6 +256,39 @@ pub fn poly_planes(
         None,
     );
     scratch.planes = planes;
+    g
+}
+
+/// Contact of polyhedron A with the half-space {x : n·x ≤ d} (`plane` = (n, d), world frame; a wall) for a
+/// persistent pair: the fixed A→B `normal`, `b_point` a point inside. Warm-started like [`poly_poly_warm`]:
+/// from the structure `warm` kept of the last overlap when it still certifies, else by a clip.
+pub fn poly_half_space_warm(
+    a: &Placed,
+    plane: (Vector3<f64>, f64),
+    b_point: Vector3<f64>,
+    normal: Vector3<f64>,
+    warm: &mut WarmStart,
+    scratch: &mut Scratch,
+) -> Option<ContactGeom> {
+    let rt = a.rot.transpose();
+    let (n, d) = (rt * plane.0, plane.1 - plane.0.dot(&a.pos));
+    let (b_rel, fixed) = (rt * (b_point - a.pos), rt * normal);
+    if let Some(t) = &warm.topology {
+        if t.rebuild(
+            a.shape,
+            &Partner::HalfSpace(n, d),
+            &mut scratch.poly,
+            &mut scratch.placed,
+        ) && let Some(g) = measure(&scratch.poly, a, b_rel, NormalRule::Fixed, fixed)
+        {
+            return Some(g);
+        }
+        warm.topology = None;
+    }
+    let g = clip_by_planes(a, &[(n, d)], scratch, b_rel, NormalRule::Fixed, fixed, None);
+    if g.is_some() {
+        keep_structure(warm, &scratch.poly, a.shape, None);
+    }
     g
 }
 
@@ -253,29 +370,29 @@ fn clip_by_planes(
         // A lies strictly inside every plane's sphere test: A is entirely inside B.
         scratch.load_a(a, None);
     }
-    let p = &scratch.poly;
+    measure(&scratch.poly, a, b_rel, rule, fixed_normal)
+}
+
+/// Volume, centroid, normal and projected area of the overlap polyhedron `p` (A's frame), returned in the
+/// world frame; `None` when it has no volume.
+fn measure(
+    p: &ClipPoly,
+    a: &Placed,
+    b_rel: Vector3<f64>,
+    rule: NormalRule,
+    fixed_normal: Vector3<f64>,
+) -> Option<ContactGeom> {
     // Area vector from A to B: A's faces of the overlap face outwards of A (towards B), B's faces towards A.
     let mut s_ab = Vector3::zeros();
     let mut any_shared = false;
-    let mut area_sum = 0.0;
-    // Largest non-shared face of each particle (area, unit normal), for shared-coplanar configurations.
-    let mut big_a = (0.0, Vector3::zeros());
-    let mut big_b = (0.0, Vector3::zeros());
+    // Σ of the faces' |area vector|₁, an upper bound of their total area that needs no square root.
+    let mut area_bound = 0.0;
     let (volume, c_rel) = p.integrals(|f, av| {
         if f.shared {
             any_shared = true;
             return;
         }
-        let ar = av.norm();
-        area_sum += ar;
-        let big = if is_b(f.label) {
-            &mut big_b
-        } else {
-            &mut big_a
-        };
-        if ar > big.0 {
-            *big = (ar, f.normal);
-        }
+        area_bound += av.abs().sum();
         if is_b(f.label) {
             s_ab -= av
         } else {
@@ -285,10 +402,33 @@ fn clip_by_planes(
     if !(volume > 0.0) || !volume.is_finite() || !c_rel.iter().all(|x| x.is_finite()) {
         return None;
     }
-    // When one particle lies inside the other the overlap is bounded by one particle only and S cancels to
-    // round-off: treat it as zero then (relative 1e-9 of the total area), and use the centre line instead.
-    if s_ab.norm() <= 1e-9 * area_sum {
-        s_ab = Vector3::zeros();
+    // The total area, and the largest non-shared face of each particle (area, unit normal), are needed only
+    // for shared coplanar faces and near-inclusion (below): a second pass, rarely taken.
+    let mut area_sum = 0.0;
+    let mut big_a = (0.0, Vector3::zeros());
+    let mut big_b = (0.0, Vector3::zeros());
+    if any_shared || s_ab.norm() <= 1e-9 * area_bound {
+        p.integrals(|f, av| {
+            if f.shared {
+                return;
+            }
+            let ar = av.norm();
+            area_sum += ar;
+            let big = if is_b(f.label) {
+                &mut big_b
+            } else {
+                &mut big_a
+            };
+            if ar > big.0 {
+                *big = (ar, f.normal);
+            }
+        });
+        // When one particle lies inside the other the overlap is bounded by one particle only and S cancels
+        // to round-off: treat it as zero then (relative 1e-9 of the total area), and use the centre line
+        // instead.
+        if s_ab.norm() <= 1e-9 * area_sum {
+            s_ab = Vector3::zeros();
+        }
     }
     let dir_hint = if s_ab.norm() > 0.0 { s_ab } else { b_rel };
     let mut n = match rule {

@@ -9,6 +9,7 @@ pub mod sat;
 pub mod stone_prism;
 pub mod stone_stone;
 pub mod stone_wall;
+pub mod topology;
 
 pub use geometry::{ContactGeom, Placed, Scratch};
 pub use material::{Material, PairMaterial};

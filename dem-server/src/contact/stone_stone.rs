@@ -1,6 +1,6 @@
 //! Stone–stone query: the overlap of two placed convex polyhedra.
 
-use super::geometry::{ContactGeom, Facets, Placed, Scratch, poly_poly_warm};
+use super::geometry::{ContactGeom, Placed, Scratch, WarmStart, poly_poly_warm};
 use super::sat::{SepAxis, separated};
 
 /// Contact geometry of stones A and B (world frame): volume, centroid and area of the polyhedron A ∩ B, normal
@@ -8,19 +8,19 @@ use super::sat::{SepAxis, separated};
 ///
 /// A pair in overlap at the previous step (`was_in_contact`) is clipped directly (the clip finds separation
 /// itself); a pair that was apart first tries the separating-axis test with its cached axis `sep` (updated),
-/// which is cheap when the pair stays apart. `facets` are B's faces that bounded the overlap last time,
-/// clipped first and updated ([`poly_poly_warm`]).
+/// which is cheap when the pair stays apart. `warm` is what the pair kept of its last overlap, used and
+/// updated ([`poly_poly_warm`]).
 pub fn stone_stone(
     a: &Placed,
     b: &Placed,
     was_in_contact: bool,
     sep: &mut SepAxis,
-    facets: &mut Facets,
+    warm: &mut WarmStart,
     scratch: &mut Scratch,
 ) -> Option<ContactGeom> {
     if !was_in_contact && separated(a, b, sep) {
         None
     } else {
-        poly_poly_warm(a, b, facets, scratch)
+        poly_poly_warm(a, b, warm, scratch)
     }
 }
