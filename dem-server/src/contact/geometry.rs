@@ -143,6 +143,10 @@ fn poly_poly_with(
     let rel_l = a.rot.transpose() * rel;
     let r_ab = a.rot.transpose() * b.rot;
     let rel_b = r_ab.transpose() * rel_l;
+    // An overlap larger than the smaller stone is round-off gone wrong, not a contact.
+    let bounded = |g: ContactGeom| {
+        (g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9)).then_some(g)
+    };
     let partner = Partner::Polyhedron(b.shape, Relative { r_ab, rel_l, rel_b });
     if let Some(w) = warm.as_deref_mut()
         && let Some(t) = &w.topology
@@ -157,8 +161,7 @@ fn poly_poly_with(
             )
         {
             w.facets = b_facets(t.b_faces());
-            return Some(g)
-                .filter(|g| g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9));
+            return bounded(g);
         }
         w.topology = None;
     }
@@ -190,7 +193,7 @@ fn poly_poly_with(
     );
     scratch.planes = planes;
     let Some(w) = warm else {
-        return g.filter(|g| g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9));
+        return g.and_then(bounded);
     };
     let Some(g) = g else {
         w.topology = None;
@@ -205,7 +208,7 @@ fn poly_poly_with(
             .map(|f| f.label & !B_BIT),
     );
     keep_structure(w, &scratch.poly, a.shape, Some(b.shape));
-    (g.volume <= a.shape.volume.min(b.shape.volume) * (1.0 + 1e-9)).then_some(g)
+    bounded(g)
 }
 
 /// Keeps the structure of the overlap `p` of A and B (`None`: a half-space) in `w`, when it is in general
@@ -244,7 +247,7 @@ pub fn poly_planes(
     scratch.planes.clear();
     scratch
         .planes
-        .extend(planes.iter().map(|(n, d)| (rt * n, d - n.dot(&a.pos))));
+        .extend(planes.iter().map(|plane| in_frame_of(a, plane)));
     let planes = std::mem::take(&mut scratch.planes);
     let g = clip_by_planes(
         a,
@@ -259,6 +262,11 @@ pub fn poly_planes(
     g
 }
 
+/// The world plane n·x = d in A's local frame (A's centre as origin): (Rᵀn, d − n·x_A).
+fn in_frame_of(a: &Placed, (n, d): &(Vector3<f64>, f64)) -> (Vector3<f64>, f64) {
+    (a.rot.transpose() * n, d - n.dot(&a.pos))
+}
+
 /// Contact of polyhedron A with the half-space {x : n·x ≤ d} (`plane` = (n, d), world frame; a wall) for a
 /// persistent pair: the fixed A→B `normal`, `b_point` a point inside. Warm-started like [`poly_poly_warm`]:
 /// from the structure `warm` kept of the last overlap when it still certifies, else by a clip.
@@ -271,7 +279,7 @@ pub fn poly_half_space_warm(
     scratch: &mut Scratch,
 ) -> Option<ContactGeom> {
     let rt = a.rot.transpose();
-    let (n, d) = (rt * plane.0, plane.1 - plane.0.dot(&a.pos));
+    let (n, d) = in_frame_of(a, &plane);
     let (b_rel, fixed) = (rt * (b_point - a.pos), rt * normal);
     if let Some(t) = &warm.topology {
         if t.rebuild(
