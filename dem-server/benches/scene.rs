@@ -2,15 +2,16 @@
 //! elements/s with one element per stone), and (c) the broad phase alone on our 5000-stone bed.
 //!
 //! - `bed5000`, our own stones: 250 EN 13450 31.5/50 stones deposited under gravity in a 0.45 m × 0.45 m
-//!   box for 2.5 s, then tiled 5 × 4 into a 2.25 m × 1.8 m box (5000 stones) and settled for 2000 more
-//!   steps so that contacts form across the tile borders. Cached in the system temp folder as a stones
-//!   file (dem_bench_bed5000_v4.json; 200 steps rebuild the shear histories, as for the hull beds).
+//!   box for 2.5 s, then tiled 5 × 4 into a 2.25 m × 1.8 m box (5000 stones) and settled until its fastest
+//!   stone moves at less than 0.01 m/s (at most 1.5 s), so that contacts form across the tile borders and
+//!   the bed is at rest. Cached in the system temp folder as a stones file (dem_bench_bed5000_v5.json; 200
+//!   steps rebuild the shear histories, as for the hull beds).
 //! - `hull200` and `hull5000`, stones we did not design: convex hulls of 20–30 random points on
 //!   ellipsoids 1 : 0.8 : 0.6 of length 31.5–50 mm (36–56 triangles each, [`dem::ballast::random_hull`],
 //!   seed 2026), dropped from a lattice into an open 0.25 m × 0.25 m box and settled for 1.5 s; the
-//!   5000-stone bed tiles that bed 5 × 5 into a 1.25 m × 1.25 m box and settles 2000 more steps. Both are
-//!   cached as stones files (JSON vertex lists with poses, FORMATS.md) in the system temp folder
-//!   (dem_bench_hull200_v1.json, dem_bench_hull5000_v1.json); setting `DEM_BENCH_STONES` to another
+//!   5000-stone bed tiles that bed 5 × 5 into a 1.25 m × 1.25 m box and settles it in the same way. Both
+//!   are cached as stones files (JSON vertex lists with poses, FORMATS.md) in the system temp folder
+//!   (dem_bench_hull200_v1.json, dem_bench_hull5000_v2.json); setting `DEM_BENCH_STONES` to another
 //!   stones file (material "ballast", box 0..1.25 m) benches that bed instead of hull5000.
 //!   Shear histories are not in a stones file: 200 steps rebuild them before measuring.
 
@@ -81,8 +82,14 @@ fn dropped(
     tile
 }
 
+/// Fastest stone speed (m/s) at which a tiled bed counts as settled, and the longest it is given to get
+/// there (s): the benches measure the step of a bed at rest, as a track bed is between load cycles.
+const REST_SPEED: f64 = 0.01;
+const REST_CAP: f64 = 1.5;
+
 /// `tile`'s stones (footprint `pitch`) repeated `nx` × `ny` times into one open box, with their
-/// velocities, and settled for 2000 steps so that contacts form across the tile borders.
+/// velocities, and settled until its fastest stone is below `REST_SPEED` (contacts form across the tile
+/// borders, and the stones there find their place), at most `REST_CAP` s.
 fn tiled(tile: &Scene, pitch: (f64, f64), nx: usize, ny: usize) -> Scene {
     let (tx, ty) = pitch;
     let mut big = boxed(
@@ -105,8 +112,19 @@ fn tiled(tile: &Scene, pitch: (f64, f64), nx: usize, ny: usize) -> Scene {
             }
         }
     }
-    eprintln!("settling the tiled bed: 2000 steps");
-    run(&mut big, 2000);
+    let dt = big.critical_dt();
+    let chunk = (0.01 / dt).ceil() as usize;
+    while big.time < REST_CAP {
+        run(&mut big, chunk);
+        let m = big.monitors();
+        eprintln!(
+            "settling the tiled bed: t = {:.2} s, fastest stone {:.3e} m/s",
+            big.time, m.max_speed
+        );
+        if m.max_speed < REST_SPEED {
+            break;
+        }
+    }
     big
 }
 
@@ -128,7 +146,7 @@ fn hull200() -> Scene {
 /// hull200 tiled 5 × 5, or the stones file `DEM_BENCH_STONES` names (box 0..1.25 m).
 fn hull5000() -> Scene {
     let path = std::env::var_os("DEM_BENCH_STONES").map_or_else(
-        || std::env::temp_dir().join("dem_bench_hull5000_v1.json"),
+        || std::env::temp_dir().join("dem_bench_hull5000_v2.json"),
         PathBuf::from,
     );
     if let Some(s) = cached(&path, (1.25, 1.25)) {
@@ -143,7 +161,7 @@ fn hull5000() -> Scene {
 fn bed() -> Scene {
     let (pitch, path) = (
         (0.45, 0.45),
-        std::env::temp_dir().join("dem_bench_bed5000_v4.json"),
+        std::env::temp_dir().join("dem_bench_bed5000_v5.json"),
     );
     if let Some(s) = cached(&path, (5.0 * pitch.0, 4.0 * pitch.1)) {
         return s;

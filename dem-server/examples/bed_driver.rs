@@ -1,7 +1,8 @@
 //! Profiling driver: steps a bed from a stones file in an open box, on the calling thread.
 //! `bed_driver FILE SIDE_X SIDE_Y WARM STEPS`: loads FILE (material "ballast", box 0..SIDE m), takes WARM
 //! steps to rebuild the shear histories and warm starts, then STEPS more (the part to profile, e.g. under
-//! `valgrind --tool=callgrind --toggle-collect=...` or `perf record`), and prints the pair counts.
+//! `valgrind --tool=callgrind --toggle-collect=...` or `perf record`), in five timed rounds, and prints the
+//! pair counts, a digest of the positions and the best and mean wall time per step.
 
 use dem::contact::Material;
 use dem::interaction::Other;
@@ -29,8 +30,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for _ in 0..warm {
             s.step(dt);
         }
-        for _ in 0..steps {
-            s.step(dt);
+    });
+    // The profiled steps alone, timed (wall, this thread), in rounds so that a noisy machine's best round
+    // can be told from its mean.
+    let rounds = 5;
+    let mut best = f64::INFINITY;
+    let mut total = 0.0;
+    pool.install(|| {
+        for _ in 0..rounds {
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps / rounds {
+                s.step(dt);
+            }
+            let per = t0.elapsed().as_secs_f64() / (steps / rounds).max(1) as f64;
+            best = best.min(per);
+            total += per;
         }
     });
     let stone = |p: &&dem::interaction::Pair| matches!(p.other, Other::Body(_));
@@ -53,6 +67,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "{} pairs, {contacts} in contact ({kept} with a kept structure), {apart} stone pairs apart; positions digest {digest:016x}",
         s.pairs.len()
+    );
+    println!(
+        "step: best round {:.1} µs, mean {:.1} µs ({rounds} rounds of {} steps at dt {dt:e} s)",
+        best * 1e6,
+        total / rounds as f64 * 1e6,
+        steps / rounds
     );
     Ok(())
 }
