@@ -1,8 +1,9 @@
 //! Profiling driver: steps a bed from a stones file in an open box, on the calling thread.
 //! `bed_driver FILE SIDE_X SIDE_Y WARM STEPS`: loads FILE (material "ballast", box 0..SIDE m), takes WARM
 //! steps to rebuild the shear histories and warm starts, then STEPS more (the part to profile, e.g. under
-//! `valgrind --tool=callgrind --toggle-collect=...` or `perf record`), in five timed rounds, and prints the
-//! pair counts, a digest of the positions and the best and mean wall time per step.
+//! `valgrind --tool=callgrind --toggle-collect=...` or `perf record`) in five timed rounds of STEPS / 5
+//! (STEPS a multiple of five, at least five), and prints the pair counts, a digest of the positions and the
+//! best and mean wall time per step.
 
 use dem::contact::Material;
 use dem::interaction::Other;
@@ -14,6 +15,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arg = |i: usize| args.get(i).ok_or(format!("argument {i} missing"));
     let (file, sx, sy): (&str, f64, f64) = (arg(1)?, arg(2)?.parse()?, arg(3)?.parse()?);
     let (warm, steps): (usize, usize) = (arg(4)?.parse()?, arg(5)?.parse()?);
+    // Five timed rounds, so that a noisy machine's best round can be told from its mean.
+    let rounds = 5;
+    if steps < rounds || steps % rounds != 0 {
+        return Err(format!("STEPS is {steps}: it must be a positive multiple of {rounds}").into());
+    }
+    let per_round = steps / rounds;
     let mats = vec![
         Material::new("ballast", 1e10, 1e-4, 0.6, 2700.0),
         Material::new("steel", 1e11, 1e-5, 0.4, 7800.0),
@@ -31,18 +38,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.step(dt);
         }
     });
-    // The profiled steps alone, timed (wall, this thread), in rounds so that a noisy machine's best round
-    // can be told from its mean.
-    let rounds = 5;
+    // The profiled steps alone, timed (wall time of this thread).
     let mut best = f64::INFINITY;
     let mut total = 0.0;
     pool.install(|| {
         for _ in 0..rounds {
             let t0 = std::time::Instant::now();
-            for _ in 0..steps / rounds {
+            for _ in 0..per_round {
                 s.step(dt);
             }
-            let per = t0.elapsed().as_secs_f64() / (steps / rounds).max(1) as f64;
+            let per = t0.elapsed().as_secs_f64() / per_round as f64;
             best = best.min(per);
             total += per;
         }
@@ -69,10 +74,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         s.pairs.len()
     );
     println!(
-        "step: best round {:.1} µs, mean {:.1} µs ({rounds} rounds of {} steps at dt {dt:e} s)",
+        "step: best round {:.1} µs, mean {:.1} µs ({rounds} rounds of {per_round} steps at dt {dt:e} s)",
         best * 1e6,
         total / rounds as f64 * 1e6,
-        steps / rounds
     );
     Ok(())
 }
