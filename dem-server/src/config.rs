@@ -10,8 +10,9 @@ use serde::Deserialize;
 use crate::ballast::generator::{StoneSpec, lattice_placements, random_stones};
 use crate::ballast::grading::Grading;
 use crate::ballast::packing::rain_placements;
+use crate::bay::BayConfig;
 use crate::contact::Material;
-use crate::deposition::{DepositionConfig, Settled, key_of_file, settled_bed};
+use crate::deposition::{DepositionConfig, Settled, cached_bed, key_of_file, settled_bed};
 use crate::error::{DemError, Result};
 use crate::scene::{Container, Scene};
 use crate::wall::{Wall, box_walls};
@@ -72,6 +73,10 @@ pub struct DemConfig {
     /// Settle the stones before the run (and cache the settled bed).
     #[serde(default)]
     pub deposition: Option<DepositionConfig>,
+    /// A ballast bay deposited around the sleeper (the FEM interface) at setup, of `ballast` stones settled by
+    /// `deposition`; it makes its own walls (no `container`).
+    #[serde(default)]
+    pub bay: Option<BayConfig>,
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -119,8 +124,9 @@ pub struct WallConfig {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BallastConfig {
-    /// Number of stones.
-    pub count: usize,
+    /// Number of stones (required, except with `[dem.bay]`, which rains stones until the bay is full).
+    #[serde(default)]
+    pub count: Option<usize>,
     /// Random seed. Default 1.
     #[serde(default = "one")]
     pub seed: u64,
@@ -157,6 +163,26 @@ pub enum Placement {
     #[default]
     Lattice,
     Rain,
+}
+
+impl BallastConfig {
+    /// The stones' shape and size distribution; fails on a bad grading, naming the key.
+    pub fn spec(&self) -> Result<StoneSpec> {
+        let grading = match &self.grading {
+            Some(g) => Grading {
+                points: g.iter().map(|p| (p[0], p[1])).collect(),
+            },
+            None => Grading::en13450_31_5_50(),
+        };
+        grading.validate("[dem.ballast] grading")?;
+        Ok(StoneSpec {
+            grading,
+            elongation: self.elongation,
+            elongation_spread: self.elongation_spread,
+            flatness: self.flatness,
+            flatness_spread: self.flatness_spread,
+        })
+    }
 }
 
 fn one() -> u64 {
@@ -244,11 +270,60 @@ impl DemConfig {
     /// cache). Returns the scene and what the deposition did.
     pub fn build_settled(&self, base: &Path) -> Result<(Scene, Option<Settled>)> {
         let mut scene = self.build(base)?;
-        let Some(dep) = &self.deposition else {
+        // A bay is deposited at setup, around the sleeper ([`DemConfig::deposit_bay`]).
+        let Some(dep) = self.deposition.as_ref().filter(|_| self.bay.is_none()) else {
             return Ok((scene, None));
         };
         let settled = settled_bed(&mut scene, dep, &self.bed_key(base)?)?;
         Ok((scene, Some(settled)))
+    }
+
+    /// With a `[dem.bay]`, deposits the bay around the sleeper's surface (`nodes` in m, world frame, and
+    /// `triangles`: the FEM interface) into `scene` as built by [`DemConfig::build`], or takes it from the
+    /// cache; the interface becomes the scene's FEM surface. None without a bay.
+    pub fn deposit_bay(
+        &self,
+        scene: &mut Scene,
+        base: &Path,
+        nodes: &[[f64; 3]],
+        triangles: &[[u32; 3]],
+    ) -> Result<Option<Settled>> {
+        let Some(bay) = &self.bay else {
+            return Ok(None);
+        };
+        let (Some(b), Some(dep)) = (&self.ballast, &self.deposition) else {
+            return Err(DemError::Config(
+                "[dem.bay] needs a [dem.ballast] table (the stones) and a [dem.deposition] table (their settling)"
+                    .into(),
+            ));
+        };
+        let spec = b.spec()?;
+        let material = self.material(scene, &b.material, "ballast.material")?;
+        let mut key = self.bed_key(base)?;
+        key.push_str(&format!("\nbay gap {:?}\n", dep.gap));
+        let bits: Vec<u8> = nodes
+            .iter()
+            .flatten()
+            .flat_map(|x| x.to_bits().to_le_bytes())
+            .chain(triangles.iter().flatten().flat_map(|i| i.to_le_bytes()))
+            .collect();
+        key.push_str(&format!(
+            "interface {:016x}",
+            cosim_util::hash::fnv1a(&bits)
+        ));
+        let settled = cached_bed(scene, dep, &key, |scene| {
+            let bed = crate::bay::Bay {
+                config: bay,
+                deposition: dep,
+                spec: &spec,
+                seed: b.seed,
+                material,
+            };
+            bed.deposit(scene, nodes, triangles, &|s: &Scene| self.margin_for(s))
+                .map(|bed| bed.settled)
+        })?;
+        scene.set_fem_surface(nodes, triangles)?;
+        Ok(Some(settled))
     }
 
     /// Canonical text of everything that determines the deposited bed: this table without the keys that act
@@ -272,6 +347,22 @@ impl DemConfig {
             key.push_str(&key_of_file(&base.join(f))?);
         }
         Ok(key)
+    }
+
+    /// The broad-phase margin (m): `margin`, else a tenth of the smallest stone's circumscribed radius (at most
+    /// 1 cm).
+    pub fn margin_for(&self, scene: &Scene) -> Result<f64> {
+        match self.margin {
+            Some(m) if m > 0.0 => Ok(m),
+            Some(m) => Err(DemError::Config(format!("[dem] margin = {m} must be > 0"))),
+            None => Ok(0.1
+                * scene
+                    .shapes
+                    .iter()
+                    .map(|s| s.radius)
+                    .fold(f64::INFINITY, f64::min)
+                    .min(0.1)),
+        }
     }
 
     fn material(&self, scene: &Scene, name: &Option<String>, key: &str) -> Result<u32> {
@@ -300,8 +391,25 @@ impl DemConfig {
                 "[dem] fem_thickness_factor must be > 0".into(),
             ));
         }
+        if let Some(bay) = &self.bay {
+            bay.validate()?;
+            if self.container.is_some() {
+                return Err(DemError::Config(
+                    "[dem.container] and [dem.bay] exclude each other: the bay makes its own walls"
+                        .into(),
+                ));
+            }
+            if self.ballast.as_ref().is_some_and(|b| b.count.is_some()) {
+                return Err(DemError::Config(
+                    "[dem.ballast] count: not used with [dem.bay], which rains stones until it is full".into(),
+                ));
+            }
+        }
         let mut scene = Scene::new(self.materials.clone(), v3(self.gravity), self.damping, 0.0)?;
         scene.fem_thickness_factor = self.fem_thickness_factor;
+        if let Some(bay) = &self.bay {
+            bay.materials(&scene, 0)?;
+        }
         if let Some(c) = &self.container {
             let m = self.material(&scene, &c.material, "container.material")?;
             let (lo, hi) = (v3(c.lo), v3(c.hi));
@@ -338,22 +446,12 @@ impl DemConfig {
             let path = base.join(f);
             crate::stones_file::load(&mut scene, &path)?;
         }
-        if let Some(b) = &self.ballast {
+        if let Some(b) = self.ballast.as_ref().filter(|_| self.bay.is_none()) {
             let m = self.material(&scene, &b.material, "ballast.material")?;
-            let grading = match &b.grading {
-                Some(g) => Grading {
-                    points: g.iter().map(|p| (p[0], p[1])).collect(),
-                },
-                None => Grading::en13450_31_5_50(),
-            };
-            grading.validate("[dem.ballast] grading")?;
-            let spec = StoneSpec {
-                grading,
-                elongation: b.elongation,
-                elongation_spread: b.elongation_spread,
-                flatness: b.flatness,
-                flatness_spread: b.flatness_spread,
-            };
+            let spec = b.spec()?;
+            let count = b.count.ok_or_else(|| {
+                DemError::Config("[dem.ballast] count: missing (the number of stones)".into())
+            })?;
             let (lo, hi) = match (b.region, &self.container) {
                 (Some(r), _) => (v3(r[0]), v3(r[1])),
                 (None, Some(c)) => (v3(c.lo), v3(c.hi)),
@@ -364,7 +462,7 @@ impl DemConfig {
                 }
             };
             let mut rng = rand_pcg::Pcg64::seed_from_u64(b.seed);
-            let stones = random_stones(&mut rng, &spec, b.count)?;
+            let stones = random_stones(&mut rng, &spec, count)?;
             let places = match b.placement {
                 Placement::Lattice => lattice_placements(&mut rng, &stones, lo, hi),
                 Placement::Rain => rain_placements(&mut rng, &stones, lo, hi, RAIN_CLEARANCE)?,
@@ -373,18 +471,7 @@ impl DemConfig {
                 scene.add_body(s, p, m);
             }
         }
-        scene.margin = match self.margin {
-            Some(m) if m > 0.0 => m,
-            Some(m) => return Err(DemError::Config(format!("[dem] margin = {m} must be > 0"))),
-            None => {
-                0.1 * scene
-                    .shapes
-                    .iter()
-                    .map(|s| s.radius)
-                    .fold(f64::INFINITY, f64::min)
-                    .min(0.1)
-            }
-        };
+        scene.margin = self.margin_for(&scene)?;
         if let Some(name) = &self.fem_material {
             scene.fem_material = self.material(&scene, &Some(name.clone()), "fem_material")?;
         }

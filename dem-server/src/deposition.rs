@@ -12,7 +12,7 @@ use crate::scene::Scene;
 /// Format of a cached bed file; part of the cache key. The key holds the configuration, not the code: bump this
 /// whenever the scene's serialisation, the stone generator, the packing or the settling changes what a given
 /// configuration deposits, or stale beds would be reused.
-const BED_VERSION: u32 = 3;
+const BED_VERSION: u32 = 4;
 
 /// `[dem.deposition]`: settle the stones before the run (and cache the result).
 #[derive(Debug, Clone, Deserialize)]
@@ -180,18 +180,11 @@ pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Result<Settled> {
         "depositing the ballast bed",
     )?;
     if scaled {
-        scale_masses(scene, 1.0 / cfg.density_scale);
+        steps += unscale(scene, cfg)?;
     }
     let _ = scene.set_materials(own_materials);
     if let Some(z) = cfg.keep_below {
-        let before = scene.bodies.len();
-        scene.retain_bodies(|b| b.pos.z <= z);
-        tracing::info!(
-            removed = before - scene.bodies.len(),
-            kept = scene.bodies.len(),
-            above = z,
-            "ballast bed levelled"
-        );
+        level(scene, z);
     }
     let changed = scaled || cfg.friction_angle.is_some() || cfg.keep_below.is_some();
     if changed && cfg.relax_duration > 0.0 {
@@ -213,6 +206,51 @@ pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Result<Settled> {
         max_speed: max_speed(scene),
         cached: false,
     })
+}
+
+/// Removes the stones whose centroid lies higher than z (m, world): a level top.
+pub fn level(scene: &mut Scene, z: f64) {
+    let before = scene.bodies.len();
+    scene.retain_bodies(|b| b.pos.z <= z);
+    tracing::info!(
+        removed = before - scene.bodies.len(),
+        kept = scene.bodies.len(),
+        above = z,
+        "ballast bed levelled"
+    );
+}
+
+/// Lets `scene` relax for at most `cfg.relax_duration` (s) at its own masses, friction and the deposition's
+/// damping, ending early at rest; returns the steps taken.
+pub fn relax(scene: &mut Scene, cfg: &DepositionConfig, what: &str) -> Result<u64> {
+    let own_damping = scene.damping;
+    scene.damping = cfg.damping;
+    let steps = run_phase(scene, cfg, None, cfg.relax_duration, what);
+    scene.damping = own_damping;
+    steps
+}
+
+/// Steps of each stage of [`unscale`]: a stone's contact oscillation lasts some 10–20 critical steps, so
+/// that Cundall damping takes out most of a stage's released energy within it.
+const UNSCALE_STEPS: f64 = 200.0;
+
+/// Brings the masses of a bed settled at `cfg.density_scale` back to the real ones in halvings, each followed
+/// by [`UNSCALE_STEPS`] damped steps at the new critical step; returns the steps taken. Its contacts were
+/// pressed `density_scale` times harder: released at once, their stored energy throws the stones (1.6 m/s
+/// at a scale of 50), released in halvings it is damped out on the way.
+fn unscale(scene: &mut Scene, cfg: &DepositionConfig) -> Result<u64> {
+    let mut s = cfg.density_scale;
+    let mut steps = 0;
+    while s > 1.0 {
+        let next = (s / 2.0).max(1.0);
+        scale_masses(scene, next / s);
+        s = next;
+        let dt = scene.critical_dt();
+        if dt.is_finite() {
+            steps += run_phase(scene, cfg, None, UNSCALE_STEPS * dt, "restoring the masses")?;
+        }
+    }
+    Ok(steps)
 }
 
 /// Multiplies every free stone's mass and inertia by `s`, keeping its velocities (and so scaling its angular
@@ -272,6 +310,18 @@ fn run_phase(
 /// the same key exists, else settled now and cached. `key_text` must determine the bed completely (the
 /// configuration's canonical text and the content of every file it reads).
 pub fn settled_bed(scene: &mut Scene, cfg: &DepositionConfig, key_text: &str) -> Result<Settled> {
+    cached_bed(scene, cfg, key_text, |scene| settle(scene, cfg))
+}
+
+/// The bed `deposit` makes of `scene`, from the cache when a bed with the same key exists, else deposited now
+/// and cached (in `cfg`'s cache folder, unless `cfg.cache` is off). `key_text` must determine the bed
+/// completely.
+pub fn cached_bed(
+    scene: &mut Scene,
+    cfg: &DepositionConfig,
+    key_text: &str,
+    deposit: impl FnOnce(&mut Scene) -> Result<Settled>,
+) -> Result<Settled> {
     let key = cosim_util::hash::fnv1a(format!("bed v{BED_VERSION}\n{key_text}").as_bytes());
     let file = cfg
         .cache
@@ -298,7 +348,7 @@ pub fn settled_bed(scene: &mut Scene, cfg: &DepositionConfig, key_text: &str) ->
             }
         }
     }
-    let s = settle(scene, cfg)?;
+    let s = deposit(scene)?;
     tracing::info!(
         steps = s.steps,
         time = s.time,
@@ -321,7 +371,8 @@ pub fn settled_bed(scene: &mut Scene, cfg: &DepositionConfig, key_text: &str) ->
     Ok(s)
 }
 
-fn max_speed(scene: &Scene) -> f64 {
+/// The fastest stone's speed (m/s).
+pub fn max_speed(scene: &Scene) -> f64 {
     scene
         .bodies
         .iter()

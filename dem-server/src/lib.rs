@@ -13,6 +13,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod ballast;
+pub mod bay;
 pub mod broad;
 pub mod checkpoint;
 pub mod config;

@@ -226,6 +226,13 @@ impl Scene {
         self.built = false;
     }
 
+    /// Removes the walls with indices in `range` (the later ones move down); contacts with walls start anew.
+    pub fn remove_walls(&mut self, range: std::ops::Range<usize>) {
+        self.walls.drain(range);
+        self.pairs.retain(|p| !matches!(p.other, Other::Wall(_)));
+        self.built = false;
+    }
+
     /// Index of the material called `name`.
     pub fn material_index(&self, name: &str) -> Option<u32> {
         self.materials

@@ -109,6 +109,12 @@ pub fn run(
                 .into(),
         ));
     }
+    if dem.bay.is_some() {
+        return Err(scenario(
+            "[dem.bay] is deposited around the sleeper's surface, which the FEM sends: run the scenario with `orchestrator run`"
+                .into(),
+        ));
+    }
     let base = config.parent().unwrap_or(Path::new("."));
     let mut scene = match restart {
         Some(_) => dem.build(base),

@@ -128,13 +128,18 @@ pub enum MeshConfig {
         divisions: Option<[usize; 3]>,
     },
     /// B70-like sleeper; parts `base`, `top`, `rail_seat_left`, `rail_seat_right`, `end_left`, `end_right`
-    /// (and `centre_plane` for a half sleeper).
+    /// (and `centre_plane` and `side` for a half sleeper; a quarter has `mid_plane` instead of the left
+    /// seat and end).
     Sleeper {
         /// Target element size (m).
         size: f64,
         /// Only the half y >= 0, with the cut face as part `centre_plane`; default false.
         #[serde(default)]
         half: bool,
+        /// Only the quarter x >= 0, y >= 0 (implies `half`), with the cut face x = 0 as part
+        /// `mid_plane`; default false.
+        #[serde(default)]
+        quarter: bool,
     },
 }
 
@@ -171,23 +176,39 @@ impl FixedConfig {
     /// The fixed components as indices 0 (x), 1 (y), 2 (z), in the order written; `key` names
     /// this entry in the error (e.g. `fem.fixed[0]`).
     pub fn component_indices(&self, key: &str) -> Result<Vec<usize>> {
-        self.components
-            .chars()
-            .map(|ch| match ch {
-                'x' | 'X' => Ok(0),
-                'y' | 'Y' => Ok(1),
-                'z' | 'Z' => Ok(2),
-                _ => Err(FemError::Config(format!(
-                    "{key}.components: '{}' is not a combination of x, y, z",
-                    self.components
-                ))),
-            })
-            .collect()
+        component_indices(&self.components, &format!("{key}.components"))
     }
+}
+
+/// The components named by `letters` ("x", "y", "z", e.g. "xz") as indices 0, 1, 2, in the order
+/// written; `key` names the key in the error.
+pub fn component_indices(letters: &str, key: &str) -> Result<Vec<usize>> {
+    letters
+        .chars()
+        .map(|ch| match ch {
+            'x' | 'X' => Ok(0),
+            'y' | 'Y' => Ok(1),
+            'z' | 'Z' => Ok(2),
+            _ => Err(FemError::Config(format!(
+                "{key}: '{letters}' is not a combination of x, y, z"
+            ))),
+        })
+        .collect()
 }
 
 fn xyz() -> String {
     "xyz".into()
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        OutputConfig {
+            displacement: Vec::new(),
+            reaction: Vec::new(),
+            contact_force: Vec::new(),
+            contact_components: xyz(),
+        }
+    }
 }
 
 /// Force `force * function(t)` on every node of a set.
@@ -236,7 +257,7 @@ pub struct InterfaceConfig {
 }
 
 /// History output selection.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputConfig {
     /// Sets whose mean displacement (m) is recorded.
@@ -245,6 +266,15 @@ pub struct OutputConfig {
     /// Sets whose reaction force (N, sum of f_int - f_ext) is recorded.
     #[serde(default)]
     pub reaction: Vec<String>,
+    /// Surfaces whose part of the coupling force (N, the force of the other solver on the
+    /// interface) is monitored every step; an interface node shared by several faces gives each
+    /// face's surface its share (see [`crate::interface::Interface::surface_shares`]), so that
+    /// surfaces that tile the interface add up to the whole.
+    #[serde(default)]
+    pub contact_force: Vec<String>,
+    /// Components of each `contact_force` monitored: letters of "xyz". Default "xyz".
+    #[serde(default = "xyz")]
+    pub contact_components: String,
 }
 
 /// The `[run]` table of a standalone run.

@@ -91,6 +91,39 @@ impl Interface {
         }
     }
 
+    /// Each interface node's share in the surface `name` of `mesh`: the fraction of the node's
+    /// interface triangles that belong to the surface. Over surfaces that tile the interface the
+    /// shares of a node add up to 1, so the force each surface receives (Σ share × nodal force)
+    /// adds up to the whole.
+    pub fn surface_shares(&self, mesh: &Mesh, name: &str) -> Result<Vec<f64>> {
+        let surface: HashSet<[u32; 3]> = mesh
+            .surfaces
+            .get(name)
+            .ok_or_else(|| {
+                FemError::Config(format!(
+                    "fem.output.contact_force: no surface named '{name}' (known: {:?})",
+                    mesh.surfaces.keys().collect::<Vec<_>>()
+                ))
+            })?
+            .iter()
+            .map(|&f| sorted3(f))
+            .collect();
+        let mut mine = vec![0u32; self.len()];
+        let mut all = vec![0u32; self.len()];
+        for t in &self.triangles {
+            let in_surface = surface.contains(&sorted3(t.map(|i| self.nodes[i as usize])));
+            for &i in t {
+                all[i as usize] += 1;
+                mine[i as usize] += in_surface as u32;
+            }
+        }
+        Ok(mine
+            .iter()
+            .zip(&all)
+            .map(|(&m, &a)| if a == 0 { 0.0 } else { m as f64 / a as f64 })
+            .collect())
+    }
+
     /// Number of interface nodes.
     pub fn len(&self) -> usize {
         self.nodes.len()

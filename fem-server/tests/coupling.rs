@@ -296,3 +296,36 @@ material = { young = 37.0e9, poisson = 0.2, density = 2500.0 }
     let f = m.total_external_load();
     assert!((f[0] + 1.0e6 * 0.2 * 0.1).abs() < 1e-9 * 1e6);
 }
+
+/// Checks: the surface shares of the half sleeper's interface (every face but the cut one) split
+/// each node exactly among the surfaces that tile it (base, top, side, ends: shares add up to 1
+/// at every node, so the surfaces' parts of any force add up to the whole); a node inside a
+/// surface is wholly its own, and a node on the base–side edge is shared by both.
+#[test]
+fn surface_shares_tile_the_interface() {
+    let mesh = fem::mesh::sleeper::sleeper_mesh(0.08, true).expect("half sleeper");
+    let parts = ["base", "top", "side", "end_left", "end_right"];
+    let cfg = fem::config::InterfaceConfig {
+        surfaces: parts.iter().map(|s| s.to_string()).collect(),
+        within: None,
+    };
+    let itf = Interface::new(&mesh, &cfg).expect("interface");
+    let shares: Vec<Vec<f64>> = parts
+        .iter()
+        .map(|p| itf.surface_shares(&mesh, p).expect("shares"))
+        .collect();
+    for k in 0..itf.len() {
+        let sum: f64 = shares.iter().map(|s| s[k]).sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-12,
+            "node {k}: shares add up to {sum}"
+        );
+    }
+    let (base, side) = (&shares[0], &shares[2]);
+    assert!(base.contains(&1.0) && side.contains(&1.0));
+    assert!(
+        (0..itf.len()).any(|k| base[k] > 0.0 && side[k] > 0.0 && base[k] < 1.0),
+        "no node shared by the base and the side"
+    );
+    assert!(itf.surface_shares(&mesh, "nope").is_err());
+}

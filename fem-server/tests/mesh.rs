@@ -140,6 +140,68 @@ fn half_sleeper_is_the_half_with_a_centre_plane() {
     );
 }
 
+/// Checks: the quarter sleeper (x >= 0, y >= 0) is the x >= 0 part of the half one: the same volume up
+/// to round-off (the mesh lines are the half's from x = 0 on, and where they differ, |x| < 0.35 m, the
+/// section is constant, so both fill it exactly; the whole sleeper's left half is not its right half's
+/// mirror tet by tet, so the comparison is with the half's right part); its cut face `mid_plane` is the
+/// plane x = 0 with the area of the centre section, the integral of the half width over the height
+/// (exact for the trapezoid: b/2 + t/2 over h, halved); and it has only the right rail seat and end,
+/// with the `side` part on y > 0.
+#[test]
+fn quarter_sleeper_is_the_quarter_with_a_mid_plane() {
+    let half = sleeper::sleeper_mesh(0.05, true).expect("half");
+    let q = sleeper::sleeper_part_mesh(0.05, sleeper::SleeperPart::Quarter).expect("quarter");
+    q.validate().expect("valid");
+    let right: f64 = half
+        .tets
+        .iter()
+        .map(|t| t.map(|i| half.nodes[i as usize]))
+        .filter(|p| p.iter().map(|r| r[0]).sum::<f64>() > 0.0)
+        .map(|p| fem::mesh::tet_volume(p[0], p[1], p[2], p[3]))
+        .sum();
+    assert!(
+        (q.volume() - right).abs() < 1e-12 * right,
+        "quarter {} vs the half's right part {right}",
+        q.volume()
+    );
+    assert!(q.nodes.iter().all(|p| p[0] >= -1e-15 && p[1] >= -1e-15));
+    let mut area = 0.0;
+    for f in &q.surfaces["mid_plane"] {
+        let p = f.map(|i| q.nodes[i as usize]);
+        assert!(p.iter().all(|r| r[0].abs() < 1e-15));
+        let (e1, e2) = (
+            [p[1][1] - p[0][1], p[1][2] - p[0][2]],
+            [p[2][1] - p[0][1], p[2][2] - p[0][2]],
+        );
+        area += 0.5 * (e1[0] * e2[1] - e1[1] * e2[0]).abs();
+    }
+    let (b, t, h) = sleeper::section(0.0);
+    let want = 0.5 * (b / 2.0 + t / 2.0) * h;
+    assert!(
+        (area - want).abs() < 1e-12,
+        "mid-plane area {area} vs {want}"
+    );
+    for part in [
+        "base",
+        "top",
+        "rail_seat_right",
+        "end_right",
+        "centre_plane",
+        "side",
+        "mid_plane",
+    ] {
+        assert!(!q.surfaces[part].is_empty(), "{part} missing");
+    }
+    for part in ["rail_seat_left", "end_left"] {
+        assert!(!q.surfaces.contains_key(part), "{part} in a quarter");
+    }
+    assert!(
+        q.node_sets["side"]
+            .iter()
+            .all(|&i| q.nodes[i as usize][1] > 0.0)
+    );
+}
+
 /// Checks: a generated mesh written as Gmsh 2.2 and read back by our reader is the same mesh
 /// (nodes bit for bit, tetrahedra, every surface and node set), so another FEM code given the file
 /// solves exactly our nodes and elements.

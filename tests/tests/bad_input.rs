@@ -368,3 +368,38 @@ fn an_endless_duration_is_refused() {
     r.assert_folder_valid();
     r.assert_clean();
 }
+
+/// Bad values of the quick track bay's tables are refused at check, naming the key: a bay with a
+/// box container too (the bay makes its own walls), a stone count (the bay fills itself), a negative
+/// slope, an unknown wall material.
+#[test]
+fn bad_track_bay_values_name_the_key() {
+    let bay = shipped_scenario("track-bay-quick.toml");
+    for (from, to, key) in [
+        (
+            "[dem.bay]\n",
+            "[dem.container]\nlo = [0.0, 0.0, 0.0]\nhi = [1.0, 1.0, 1.0]\n\n[dem.bay]\n",
+            "[dem.container] and [dem.bay] exclude each other",
+        ),
+        (
+            "seed = 7\n",
+            "seed = 7\ncount = 100\n",
+            "[dem.ballast] count",
+        ),
+        (
+            "shoulder_slope = 1.5 ",
+            "shoulder_slope = -1.5 ",
+            "[dem.bay] shoulder_slope",
+        ),
+        (
+            "wall_material = \"symmetry\"",
+            "wall_material = \"glass\"",
+            "[dem.bay] wall_material: unknown material 'glass'",
+        ),
+    ] {
+        assert!(bay.contains(from), "quick bay scenario lacks {from:?}");
+        let (code, _, stderr) = check_with_files(&bay.replacen(from, to, 1), &[]);
+        assert_eq!(code, Some(2), "{key}: {stderr}");
+        assert!(stderr.contains(key), "stderr lacks {key:?}:\n{stderr}");
+    }
+}

@@ -14,18 +14,6 @@ const G: f64 = 9.81;
 /// concrete at 2400 kg/m^3 (the test checks that the scenario still says so).
 const WEIGHT: f64 = 0.3 * 0.15 * 0.2 * 2400.0 * G;
 
-/// Mean of `v` over the rows whose time lies in [a, b].
-fn window_mean(time: &[f64], v: &[f64], a: f64, b: f64) -> f64 {
-    let w: Vec<f64> = time
-        .iter()
-        .zip(v)
-        .filter(|(t, _)| (a..=b).contains(*t))
-        .map(|(_, x)| *x)
-        .collect();
-    assert!(!w.is_empty(), "no rows in [{a}, {b}] s");
-    w.iter().sum::<f64>() / w.len() as f64
-}
-
 /// The physical facts on one run of the quick scenario:
 /// - the sleeper settles downward under load (its top is lower after the preload than when it
 ///   was laid, and lower after the pulses than after the preload);

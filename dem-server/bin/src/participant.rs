@@ -115,6 +115,11 @@ impl DemSolver for DemParticipant {
                     SolverError::new(FailCode::Setup, format!("{}: {e}", path.display()))
                 })?;
             }
+            None if cfg.bay.is_some() => {
+                cfg.deposit_bay(&mut scene, base, &interface.nodes, &interface.triangles)
+                    .map_err(in_file)?;
+                warn_if_out_of_reach(&scene, &self.config);
+            }
             None => {
                 if let Some(gap) = cfg.deposition.as_ref().and_then(|d| d.gap) {
                     let dz = place_under(&mut scene, &interface.nodes, gap).map_err(setup_error)?;

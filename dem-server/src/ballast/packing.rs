@@ -19,7 +19,7 @@ pub const TRIES: usize = 6;
 /// Bisection steps of the resting height (the bracket shrinks 2^-BISECTIONS).
 const BISECTIONS: usize = 24;
 
-/// A stone already in the heap.
+/// A stone already in the heap (or a fixed obstacle): its shape's index in [`Heap`]'s list, pose and box.
 struct Laid {
     shape: usize,
     pos: Vector3<f64>,
@@ -66,35 +66,81 @@ impl Columns {
     }
 }
 
-/// Placements of `stones` rained one after the other into the box [lo, hi] (m; floor at lo.z, side walls at the
-/// x and y bounds; the heap may rise above hi.z). Each stone keeps `clearance` (m) from the walls and ends
-/// `clearance` above where it would first touch. Fails if a stone is wider than the box.
-pub fn rain_placements<R: Rng>(
-    rng: &mut R,
-    stones: &[Polyhedron],
+/// Whether a resting place is acceptable: given the stone's shape (principal frame), its rotation and its
+/// centroid (m, world frame).
+pub type Accept<'a> = dyn Fn(&Polyhedron, &Matrix3<f64>, &Vector3<f64>) -> bool + 'a;
+
+/// A heap being rained into the box [lo, hi] (m): floor at lo.z, side walls at the x and y bounds, no lid.
+/// Stones are dropped one at a time onto what lies there already (stones dropped before, and fixed obstacles
+/// such as a sleeper's surface or a settled bed); no two ever overlap.
+pub struct Heap {
     lo: Vector3<f64>,
     hi: Vector3<f64>,
     clearance: f64,
-) -> Result<Vec<Placement>> {
-    let r_max = stones.iter().map(|p| p.radius).fold(0.0, f64::max);
-    let cell = (2.0 * r_max).max(1e-9);
-    let nx = (((hi.x - lo.x) / cell).ceil() as usize).max(1);
-    let ny = (((hi.y - lo.y) / cell).ceil() as usize).max(1);
-    let mut columns = Columns {
-        x0: lo.x,
-        y0: lo.y,
-        cell,
-        nx,
-        ny,
-        cells: vec![Vec::new(); nx * ny],
-    };
-    let mut laid: Vec<Laid> = Vec::with_capacity(stones.len());
-    let mut out = Vec::with_capacity(stones.len());
-    let mut scratch = Scratch::default();
-    let mut near = Vec::new();
-    for (k, shape) in stones.iter().enumerate() {
-        let mut best: Option<(Placement, Laid)> = None;
-        for _ in 0..TRIES {
+    columns: Columns,
+    shapes: Vec<Polyhedron>,
+    laid: Vec<Laid>,
+    scratch: Scratch,
+    near: Vec<u32>,
+}
+
+impl Heap {
+    /// An empty heap in [lo, hi] (m) for stones no larger than `r_max` (m, circumscribed radius); every stone
+    /// keeps `clearance` (m) from the walls and ends `clearance` above where it would first touch.
+    pub fn new(lo: Vector3<f64>, hi: Vector3<f64>, r_max: f64, clearance: f64) -> Heap {
+        let cell = (2.0 * r_max).max(1e-9);
+        let nx = (((hi.x - lo.x) / cell).ceil() as usize).max(1);
+        let ny = (((hi.y - lo.y) / cell).ceil() as usize).max(1);
+        Heap {
+            lo,
+            hi,
+            clearance,
+            columns: Columns {
+                x0: lo.x,
+                y0: lo.y,
+                cell,
+                nx,
+                ny,
+                cells: vec![Vec::new(); nx * ny],
+            },
+            shapes: Vec::new(),
+            laid: Vec::new(),
+            scratch: Scratch::default(),
+            near: Vec::new(),
+        }
+    }
+
+    /// Adds a body that later drops rest on: `shape` (principal frame) at centroid `pos` (m) turned by `rot`.
+    pub fn add_fixed(&mut self, shape: Polyhedron, pos: Vector3<f64>, rot: Matrix3<f64>) {
+        let (emin, emax) = extents(&shape, &rot);
+        let l = Laid {
+            shape: self.shapes.len(),
+            pos,
+            rot,
+            lo: pos + emin,
+            hi: pos + emax,
+        };
+        self.columns.insert(self.laid.len() as u32, &l.lo, &l.hi);
+        self.laid.push(l);
+        self.shapes.push(shape);
+    }
+
+    /// Drops `shape` (stone number `k`, for messages) `tries` times, each lying flat at a random heading and a
+    /// random horizontal position, lowered until it would touch the floor or a body already there; of the
+    /// resting places that `accept(shape, rotation, centroid)` takes, the lowest is kept: the stone joins the
+    /// heap there and its placement is returned. None when `accept` refused them all. Fails if the stone is
+    /// wider than the box.
+    pub fn drop_stone<R: Rng>(
+        &mut self,
+        rng: &mut R,
+        k: usize,
+        shape: &Polyhedron,
+        tries: usize,
+        accept: &Accept,
+    ) -> Result<Option<Placement>> {
+        let (lo, hi, clearance) = (self.lo, self.hi, self.clearance);
+        let mut best: Option<(Placement, Matrix3<f64>)> = None;
+        for _ in 0..tries {
             let q = lying_rotation(rng);
             let rot = q.to_rotation_matrix().into_inner();
             let (emin, emax) = extents(shape, &rot);
@@ -109,7 +155,9 @@ pub fn rain_placements<R: Rng>(
             let (x, y) = (rng.random_range(xa..=xb), rng.random_range(ya..=yb));
             let at = |z: f64| Vector3::new(x, y, z);
             let floor = lo.z - emin.z + clearance;
-            columns.near(&(at(0.0) + emin), &(at(0.0) + emax), &mut near);
+            self.columns
+                .near(&(at(0.0) + emin), &(at(0.0) + emax), &mut self.near);
+            let (laid, shapes, near) = (&self.laid, &self.shapes, &self.near);
             let top = near
                 .iter()
                 .map(|&j| laid[j as usize].hi.z)
@@ -127,7 +175,7 @@ pub fn rain_placements<R: Rng>(
                     let boxes_apart = (0..3).any(|c| plo[c] > o.hi[c] || phi[c] < o.lo[c]);
                     boxes_apart || {
                         let other = Placed {
-                            shape: &stones[o.shape],
+                            shape: &shapes[o.shape],
                             pos: o.pos,
                             rot: o.rot,
                         };
@@ -135,45 +183,57 @@ pub fn rain_placements<R: Rng>(
                     }
                 })
             };
-            let z = if free(floor, &mut scratch) {
+            let scratch = &mut self.scratch;
+            let z = if free(floor, scratch) {
                 floor
             } else {
                 let (mut blocked, mut open) = (floor, above);
                 for _ in 0..BISECTIONS {
                     let mid = 0.5 * (blocked + open);
-                    if free(mid, &mut scratch) {
+                    if free(mid, scratch) {
                         open = mid;
                     } else {
                         blocked = mid;
                     }
                 }
                 let lifted = open + clearance;
-                if free(lifted, &mut scratch) {
-                    lifted
-                } else {
-                    open
-                }
+                if free(lifted, scratch) { lifted } else { open }
             };
-            if best.as_ref().is_none_or(|(p, _)| z < p.centroid.z) {
-                let place = Placement {
-                    centroid: at(z),
-                    rotation: q,
-                };
-                let l = Laid {
-                    shape: k,
-                    pos: place.centroid,
+            if best.as_ref().is_none_or(|(p, _)| z < p.centroid.z) && accept(shape, &rot, &at(z)) {
+                best = Some((
+                    Placement {
+                        centroid: at(z),
+                        rotation: q,
+                    },
                     rot,
-                    lo: at(z) + emin,
-                    hi: at(z) + emax,
-                };
-                best = Some((place, l));
+                ));
             }
         }
-        let Some((place, l)) = best else {
-            unreachable!("TRIES > 0")
+        Ok(best.map(|(place, rot)| {
+            self.add_fixed(shape.clone(), place.centroid, rot);
+            place
+        }))
+    }
+}
+
+/// Placements of `stones` rained one after the other into the box [lo, hi] (m; floor at lo.z, side walls at the
+/// x and y bounds; the heap may rise above hi.z), each the lowest of [`TRIES`] drops (see [`Heap`]). Each stone
+/// keeps `clearance` (m) from the walls and ends `clearance` above where it would first touch. Fails if a stone
+/// is wider than the box.
+pub fn rain_placements<R: Rng>(
+    rng: &mut R,
+    stones: &[Polyhedron],
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+    clearance: f64,
+) -> Result<Vec<Placement>> {
+    let r_max = stones.iter().map(|p| p.radius).fold(0.0, f64::max);
+    let mut heap = Heap::new(lo, hi, r_max, clearance);
+    let mut out = Vec::with_capacity(stones.len());
+    for (k, shape) in stones.iter().enumerate() {
+        let Some(place) = heap.drop_stone(rng, k, shape, TRIES, &|_, _, _| true)? else {
+            unreachable!("TRIES > 0 and every drop accepted")
         };
-        columns.insert(k as u32, &l.lo, &l.hi);
-        laid.push(l);
         out.push(place);
     }
     Ok(out)
@@ -256,5 +316,64 @@ mod tests {
             top < 2.0 / 3.0 * lattice_height,
             "heap {top} m vs lattice {lattice_height} m"
         );
+    }
+
+    /// Stones rained around a fixed obstacle (a 0.1 m cube on the floor, as a sleeper's surface is to the
+    /// bay's crib) never overlap it or each other, and every placement is one the acceptance test took
+    /// (here: centroid below 0.12 m and not over the cube). Exact narrow phase, no tolerance.
+    #[test]
+    fn drops_respect_fixed_obstacles_and_the_acceptance_test() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let stones = random_stones(&mut rng, &StoneSpec::default(), 250).unwrap();
+        let r_max = stones.iter().map(|p| p.radius).fold(0.0, f64::max);
+        let (lo, hi) = (Vector3::zeros(), Vector3::new(0.4, 0.3, 1.0));
+        let mut heap = Heap::new(lo, hi, r_max, 1e-4);
+        let corners: Vec<Vector3<f64>> = (0..8)
+            .map(|k| Vector3::new((k & 1) as f64, ((k >> 1) & 1) as f64, (k >> 2) as f64) * 0.1)
+            .collect();
+        let (cube, at) = Polyhedron::from_vertices(&corners).unwrap();
+        let cube_pos = at.centroid + Vector3::new(0.15, 0.1, 0.0);
+        let cube_rot = at.rotation.to_rotation_matrix().into_inner();
+        heap.add_fixed(cube.clone(), cube_pos, cube_rot);
+        let over_cube =
+            |c: &Vector3<f64>| (0.15..=0.25).contains(&c.x) && (0.1..=0.2).contains(&c.y);
+        let accept =
+            |_: &Polyhedron, _: &Matrix3<f64>, c: &Vector3<f64>| c.z <= 0.12 && !over_cube(c);
+        let mut placed = Vec::new();
+        let mut refused = 0;
+        for (k, s) in stones.iter().enumerate() {
+            match heap.drop_stone(&mut rng, k, s, TRIES, &accept).unwrap() {
+                Some(p) => placed.push((s, p)),
+                None => refused += 1,
+            }
+        }
+        assert!(placed.len() > 20, "only {} placed", placed.len());
+        assert!(
+            refused > 0,
+            "the layer never filled: the acceptance test was not exercised"
+        );
+        let mut scratch = Scratch::default();
+        let cube_placed = Placed {
+            shape: &cube,
+            pos: cube_pos,
+            rot: cube_rot,
+        };
+        fn as_placed<'a>((s, p): &(&'a Polyhedron, Placement)) -> Placed<'a> {
+            Placed {
+                shape: s,
+                pos: p.centroid,
+                rot: p.rotation.to_rotation_matrix().into_inner(),
+            }
+        }
+        for (i, a) in placed.iter().enumerate() {
+            assert!(accept(a.0, &Matrix3::identity(), &a.1.centroid));
+            assert!(
+                poly_poly(&as_placed(a), &cube_placed, &mut scratch).is_none(),
+                "{i} overlaps the cube"
+            );
+            for b in &placed[..i] {
+                assert!(poly_poly(&as_placed(a), &as_placed(b), &mut scratch).is_none());
+            }
+        }
     }
 }

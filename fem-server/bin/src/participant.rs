@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use fem::config::{OutputConfig, Scenario};
+use fem::config::{OutputConfig, Scenario, component_indices};
 use fem::output::OutputWriter;
 use fem::{FemError, Interface, Model, NodalLoads};
 use protocol::participant::driver::{
@@ -34,6 +34,9 @@ pub struct RunningFem {
     nodes: Vec<u32>,
     /// The nodes of each displacement monitor's set (None: no such set, the monitor is NaN).
     monitor_nodes: Vec<Option<Vec<u32>>>,
+    /// Each interface node's share in each `contact_force` surface, and the components monitored.
+    contact_shares: Vec<Vec<f64>>,
+    contact_components: Vec<usize>,
     /// Sub-steps per window of the run (known from its first Step; 1 until then).
     substeps: u32,
     /// The checkpoint file restored from, until the first window checked that it holds the
@@ -101,12 +104,32 @@ impl FemSolver for FemParticipant {
             writer.write_fields(&model).map_err(setup_error)?;
             writer.write_history(&mut model).map_err(setup_error)?;
         }
+        let contact_shares = cfg
+            .output
+            .contact_force
+            .iter()
+            .map(|name| iface.surface_shares(model.mesh(), name))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(file)?;
+        let contact_components = component_indices(
+            &cfg.output.contact_components,
+            "fem.output.contact_components",
+        )
+        .map_err(file)?;
+        let names = monitor_names(&cfg.output, &contact_components);
+        if names.len() > MAX_MONITORS {
+            return Err(file(FemError::Config(format!(
+                "fem.output: {} monitors ({}), at most {MAX_MONITORS}: monitor fewer sets, surfaces or contact_components",
+                names.len(),
+                names.join(", ")
+            ))));
+        }
         let n = iface.len();
         let setup = FemSetup {
             nodes: iface.coords,
             triangles: iface.triangles,
             critical_dt: model.critical_dt(),
-            monitor_names: monitor_names(&cfg.output),
+            monitor_names: names,
             can_checkpoint: true,
         };
         let monitor_nodes = cfg
@@ -125,6 +148,8 @@ impl FemSolver for FemParticipant {
             writer,
             nodes: iface.nodes,
             monitor_nodes,
+            contact_shares,
+            contact_components,
             substeps: 1,
             restored: info.restore_from.as_ref().map(|d| d.join(CHECKPOINT_FILE)),
         };
@@ -202,6 +227,16 @@ impl Running for RunningFem {
         model_values.extend(model.total_external_load());
         model_values.push(model.kinetic_energy());
         model_values.extend(model.applied_load());
+        let forces = &model.nodal_loads().forces;
+        for shares in &self.contact_shares {
+            let mut f = [0.0; 3];
+            for (w, nf) in shares.iter().zip(forces) {
+                for c in 0..3 {
+                    f[c] += w * nf[c];
+                }
+            }
+            model_values.extend(self.contact_components.iter().map(|&c| f[c]));
+        }
         model_values.truncate(MAX_MONITORS);
         model_values
     }
@@ -227,10 +262,11 @@ impl Running for RunningFem {
 }
 
 /// Monitor names: mean displacement of each chosen set, total external load (prescribed loads,
-/// gravity and coupling forces), kinetic energy, applied load (the prescribed loads alone), at most
-/// [`MAX_MONITORS`]. Reactions are not monitored every step (each costs a force
+/// gravity and coupling forces), kinetic energy, applied load (the prescribed loads alone), the
+/// chosen components of each `contact_force` surface's part of the coupling force (setup refuses
+/// more than [`MAX_MONITORS`]). Reactions are not monitored every step (each costs a force
 /// assembly); they are in `fem_history.csv` on the output steps.
-fn monitor_names(cfg: &OutputConfig) -> Vec<String> {
+fn monitor_names(cfg: &OutputConfig, contact_components: &[usize]) -> Vec<String> {
     let mut names: Vec<String> = cfg
         .displacement
         .iter()
@@ -242,6 +278,13 @@ fn monitor_names(cfg: &OutputConfig) -> Vec<String> {
         ]
         .map(String::from),
     );
-    names.truncate(MAX_MONITORS);
+    for s in &cfg.contact_force {
+        names.extend(
+            contact_components
+                .iter()
+                .map(|&c| format!("{s}_contact_{}", ["x", "y", "z"][c])),
+        );
+    }
+
     names
 }

@@ -33,10 +33,10 @@ const BREAKS: [f64; 10] = [
     -1.3, -0.825, -0.675, -0.55, -0.35, 0.35, 0.55, 0.675, 0.825, 1.3,
 ];
 
-/// Coordinates along x: each interval between breaks cut into pieces of at most `size`.
-fn x_axis(size: f64) -> Vec<f64> {
-    let mut xs = vec![BREAKS[0]];
-    for w in BREAKS.windows(2) {
+/// Coordinates along x: each interval between `breaks` cut into pieces of at most `size`.
+fn x_axis(size: f64, breaks: &[f64]) -> Vec<f64> {
+    let mut xs = vec![breaks[0]];
+    for w in breaks.windows(2) {
         let m = ((w[1] - w[0]) / size - 1e-9).ceil().max(1.0) as usize;
         for i in 1..=m {
             xs.push(if i == m {
@@ -49,18 +49,51 @@ fn x_axis(size: f64) -> Vec<f64> {
     xs
 }
 
+/// Which part of the sleeper a mesh models.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SleeperPart {
+    Whole,
+    /// y >= 0, for models symmetric about the sleeper's vertical centre plane y = 0.
+    Half,
+    /// x >= 0 and y >= 0, for models also symmetric about the track's centre line x = 0.
+    Quarter,
+}
+
 /// Meshes the sleeper with elements of about `size` (m) along each axis; with `half`, only its half
-/// y >= 0 (for models symmetric about the sleeper's vertical centre plane y = 0).
+/// y >= 0 (for models symmetric about the sleeper's vertical centre plane y = 0). See
+/// [`sleeper_part_mesh`].
+pub fn sleeper_mesh(size: f64, half: bool) -> Result<Mesh> {
+    sleeper_part_mesh(
+        size,
+        if half {
+            SleeperPart::Half
+        } else {
+            SleeperPart::Whole
+        },
+    )
+}
+
+/// Meshes `part` of the sleeper with elements of about `size` (m) along each axis.
 ///
 /// Named parts (node set and surface of each name): `base` (z = 0), `top`, `rail_seat_left`
 /// (top face, |x + 0.75| <= 0.075 m), `rail_seat_right` (|x - 0.75| <= 0.075 m), `end_left`,
-/// `end_right`; with `half` also `centre_plane` (the cut face y = 0, where a symmetric model fixes
-/// the y displacement).
-pub fn sleeper_mesh(size: f64, half: bool) -> Result<Mesh> {
+/// `end_right`; in a half or quarter also `centre_plane` (the cut face y = 0, where a symmetric
+/// model fixes the y displacement) and `side` (the sloped side y > 0); in a quarter (x >= 0, so
+/// without `rail_seat_left` and `end_left`) also `mid_plane` (the cut face x = 0, where the model
+/// fixes the x displacement).
+pub fn sleeper_part_mesh(size: f64, part: SleeperPart) -> Result<Mesh> {
+    let half = part != SleeperPart::Whole;
     let [_, ny, nz] = boxmesh::divisions_for_size([0.0; 3], [LENGTH, 0.30, 0.214], size)?;
     // Even number across the width so that y = 0 is a grid line (symmetric mesh).
     let ny = ny + ny % 2;
-    let xs = x_axis(size);
+    let xs = if part == SleeperPart::Quarter {
+        let from_centre: Vec<f64> = std::iter::once(0.0)
+            .chain(BREAKS.iter().copied().filter(|&x| x > 0.0))
+            .collect();
+        x_axis(size, &from_centre)
+    } else {
+        x_axis(size, &BREAKS)
+    };
     let first = if half { ny / 2 } else { 0 };
     let ts: Vec<f64> = (first..=ny).map(|j| j as f64 / ny as f64).collect();
     let rs: Vec<f64> = (0..=nz).map(|k| k as f64 / nz as f64).collect();
@@ -75,7 +108,14 @@ pub fn sleeper_mesh(size: f64, half: bool) -> Result<Mesh> {
     let rename = [
         ("zmin", "base"),
         ("zmax", "top"),
-        ("xmin", "end_left"),
+        (
+            "xmin",
+            if part == SleeperPart::Quarter {
+                "mid_plane"
+            } else {
+                "end_left"
+            },
+        ),
         ("xmax", "end_right"),
     ];
     for (from, to) in rename {
@@ -86,22 +126,26 @@ pub fn sleeper_mesh(size: f64, half: bool) -> Result<Mesh> {
             mesh.surfaces.insert(to.into(), s);
         }
     }
-    // The sloped sides are not parts; the cut face of a half sleeper is.
-    for name in ["ymin", "ymax"] {
+    // The cut face of a half sleeper is a part, and so is its one sloped side; a whole sleeper's two
+    // sides are not.
+    for (name, to) in [("ymin", "centre_plane"), ("ymax", "side")] {
         let set = mesh.node_sets.remove(name);
         let surface = mesh.surfaces.remove(name);
-        if half && name == "ymin" {
-            mesh.node_sets
-                .insert("centre_plane".into(), set.unwrap_or_default());
-            mesh.surfaces
-                .insert("centre_plane".into(), surface.unwrap_or_default());
+        if half {
+            mesh.node_sets.insert(to.into(), set.unwrap_or_default());
+            mesh.surfaces.insert(to.into(), surface.unwrap_or_default());
         }
     }
     let top = mesh.surfaces.get("top").cloned().unwrap_or_default();
-    for (name, xc) in [
-        ("rail_seat_left", -RAIL_SEAT_X),
-        ("rail_seat_right", RAIL_SEAT_X),
-    ] {
+    let seats: &[(&str, f64)] = if part == SleeperPart::Quarter {
+        &[("rail_seat_right", RAIL_SEAT_X)]
+    } else {
+        &[
+            ("rail_seat_left", -RAIL_SEAT_X),
+            ("rail_seat_right", RAIL_SEAT_X),
+        ]
+    };
+    for &(name, xc) in seats {
         let tris: Vec<[u32; 3]> = top
             .iter()
             .copied()

@@ -46,7 +46,18 @@ pub fn source_mesh(cfg: &FemConfig, base_dir: &Path) -> Result<Mesh> {
             };
             boxmesh::box_mesh(*min, *max, n)?
         }
-        MeshConfig::Sleeper { size, half } => sleeper::sleeper_mesh(*size, *half)?,
+        MeshConfig::Sleeper {
+            size,
+            half,
+            quarter,
+        } => {
+            let part = match (*quarter, *half) {
+                (true, _) => sleeper::SleeperPart::Quarter,
+                (false, true) => sleeper::SleeperPart::Half,
+                (false, false) => sleeper::SleeperPart::Whole,
+            };
+            sleeper::sleeper_part_mesh(*size, part)?
+        }
     };
     mesh.validate()?;
     Ok(mesh)

@@ -446,6 +446,18 @@ pub fn assert_monitors_finite(csv: &CsvTable) {
     }
 }
 
+/// Mean of `v` over the rows whose time lies in [a, b].
+pub fn window_mean(time: &[f64], v: &[f64], a: f64, b: f64) -> f64 {
+    let w: Vec<f64> = time
+        .iter()
+        .zip(v)
+        .filter(|(t, _)| (a..=b).contains(*t))
+        .map(|(_, x)| *x)
+        .collect();
+    assert!(!w.is_empty(), "no rows in [{a}, {b}] s");
+    w.iter().sum::<f64>() / w.len() as f64
+}
+
 /// Column `name` of a CSV, as numbers; panics naming the file and its columns if there is none.
 pub fn csv_column(csv: &CsvTable, name: &str) -> Vec<f64> {
     csv.column(name).unwrap_or_else(|e| panic!("{e}"))

@@ -1,0 +1,523 @@
+//! The ballast bay around a sleeper: the track bed of the half sleeper between its vertical centre plane
+//! (y = 0) and the crib's mid-plane (y = `crib`), both frictionless symmetry walls, on a rough formation,
+//! with ballast `depth` under the sleeper's base, crib ballast between the sleepers up to the sleeper's top
+//! and a shoulder of width `shoulder_width` beyond each end, sloping down to the formation at
+//! `shoulder_slope` (horizontal per vertical).
+//!
+//! Deposition, with the sleeper (the FEM interface) in place, as track is built:
+//! 1. the lower bed: stones rained into the bay up to `overfill` × `depth`, settled, levelled at the depth,
+//!    and moved vertically so that its top under the sleeper is the deposition's `gap` below the base;
+//! 2. the crib and shoulder: stones rained onto the bed around the sleeper's surface (held fixed) up to
+//!    `overfill` × the sleeper's height, settled against it, levelled at the sleeper's top;
+//! 3. the temporary walls that held the shoulder slopes while the stones settled at the deposition's low
+//!    friction are taken away, and the bay relaxes at the real masses and friction: the slopes stand free.
+//!
+//! Frame: x along the sleeper, y across it (the modelled half is y ≥ 0), z up; lengths in m.
+
+use nalgebra::{Matrix3, Vector3};
+use rand::SeedableRng;
+use serde::Deserialize;
+
+use crate::ballast::generator::{StoneSpec, random_stones};
+use crate::ballast::packing::{Accept, Heap};
+use crate::deposition::{DepositionConfig, Settled, level, place_under, relax, settle};
+use crate::error::{DemError, Result};
+use crate::geom::Polyhedron;
+use crate::scene::{Container, Scene};
+use crate::wall::Wall;
+
+/// `[dem.bay]`: the bay's shape (see the module doc).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BayConfig {
+    /// Ballast depth under the sleeper's base, down to the formation (m). Default 0.3.
+    #[serde(default = "default_depth")]
+    pub depth: f64,
+    /// y of the crib's mid-plane (m): half the sleeper spacing. Default 0.3.
+    #[serde(default = "default_crib")]
+    pub crib: f64,
+    /// Width of the shoulder beyond each end of the sleeper, at the sleeper's top (m). Default 0.4.
+    #[serde(default = "default_shoulder")]
+    pub shoulder_width: f64,
+    /// Horizontal run of the shoulder's slope per unit of height. Default 1.5 (a 1 : 1.5 slope).
+    #[serde(default = "default_slope")]
+    pub shoulder_slope: f64,
+    /// Material of the symmetry walls y = 0 and y = crib and of the slopes' temporary walls (a frictionless
+    /// one).
+    pub wall_material: String,
+    /// Material of the formation. Default: the ballast's.
+    #[serde(default)]
+    pub formation_material: Option<String>,
+    /// Height of each rained layer relative to the layer it makes: the loose heap (solid fraction ≈ 0.4)
+    /// compacts as it settles (to ≈ 0.6), and the layer is levelled from above. Default 1.8.
+    #[serde(default = "default_overfill")]
+    pub overfill: f64,
+    /// The plane x = 0 is a symmetry plane too (a frictionless wall; the bay and the FEM mesh are the
+    /// quarter x ≥ 0): for loads symmetric about the track's centre line, such as equal rail-seat loads,
+    /// not for the lateral push. Default false.
+    #[serde(default)]
+    pub x_symmetry: bool,
+}
+
+fn default_depth() -> f64 {
+    0.3
+}
+fn default_crib() -> f64 {
+    0.3
+}
+fn default_shoulder() -> f64 {
+    0.4
+}
+fn default_slope() -> f64 {
+    1.5
+}
+fn default_overfill() -> f64 {
+    1.8
+}
+
+/// Consecutive stones that find no accepted resting place before a layer counts as full.
+const FULL_AFTER: usize = 30;
+/// Drops per stone, the lowest accepted kept: more than the box rain's [`TRIES`](crate::ballast::packing::TRIES), for a denser heap that
+/// has less to settle (the bay's deposition is most of its cost).
+const BAY_TRIES: usize = 16;
+/// Rounds of [`BAY_TRIES`] drops per stone before it counts as not placed.
+const ROUNDS: usize = 2;
+/// Gap kept between a rained stone and the walls and bodies it rests on (m), as the box rain does.
+const CLEARANCE: f64 = 1e-4;
+/// Upper bound on the stones of one layer, against a configuration that would never fill.
+const MAX_STONES: usize = 200_000;
+
+impl BayConfig {
+    /// Material indices in `scene` of the symmetry walls and of the formation (`ballast` when not
+    /// given); fails naming the key when a name is unknown.
+    pub fn materials(&self, scene: &Scene, ballast: u32) -> Result<(u32, u32)> {
+        let wall = scene.material_index(&self.wall_material).ok_or_else(|| {
+            DemError::Config(format!(
+                "[dem.bay] wall_material: unknown material '{}'",
+                self.wall_material
+            ))
+        })?;
+        let floor = match &self.formation_material {
+            None => ballast,
+            Some(n) => scene.material_index(n).ok_or_else(|| {
+                DemError::Config(format!(
+                    "[dem.bay] formation_material: unknown material '{n}'"
+                ))
+            })?,
+        };
+        Ok((wall, floor))
+    }
+
+    /// Checks the values; messages name the key.
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            ("depth", self.depth),
+            ("crib", self.crib),
+            ("shoulder_slope", self.shoulder_slope),
+        ];
+        for (k, v) in positive {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(DemError::Config(format!("[dem.bay] {k} = {v} must be > 0")));
+            }
+        }
+        if !(self.shoulder_width >= 0.0 && self.shoulder_width.is_finite()) {
+            return Err(DemError::Config(format!(
+                "[dem.bay] shoulder_width = {} must be >= 0",
+                self.shoulder_width
+            )));
+        }
+        if !(self.overfill >= 1.0 && self.overfill <= 5.0) {
+            return Err(DemError::Config(format!(
+                "[dem.bay] overfill = {} must be in [1, 5]",
+                self.overfill
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The sleeper as the bay sees it: the FEM interface (nodes in m, world frame; triangles with outward
+/// normals), its bounding box and the triangles that face up, for the test of what lies over it.
+pub struct SleeperSurface {
+    pub lo: Vector3<f64>,
+    pub hi: Vector3<f64>,
+    /// The triangles' corners projected on the horizontal plane, those with a non-zero projected area.
+    shadows: Vec<[[f64; 2]; 3]>,
+}
+
+impl SleeperSurface {
+    /// The surface of `nodes` and `triangles`; fails when it is empty.
+    pub fn new(nodes: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<SleeperSurface> {
+        if nodes.is_empty() || triangles.is_empty() {
+            return Err(DemError::Config(
+                "[dem.bay] the FEM interface is empty: the bay is built around the sleeper's surface".into(),
+            ));
+        }
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for p in nodes {
+            let p = Vector3::from(*p);
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+        let mut shadows = Vec::new();
+        for t in triangles {
+            let c = t.map(|i| nodes.get(i as usize).map(|p| [p[0], p[1]]));
+            let [Some(a), Some(b), Some(c)] = c else {
+                return Err(DemError::Size(format!(
+                    "a FEM interface triangle refers to a node beyond {}",
+                    nodes.len()
+                )));
+            };
+            let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
+            if area2.abs() > 1e-12 {
+                shadows.push([a, b, c]);
+            }
+        }
+        Ok(SleeperSurface { lo, hi, shadows })
+    }
+
+    /// Whether the sleeper lies over or under the horizontal point (x, y) (m): inside the projection of one
+    /// of its triangles.
+    pub fn covers(&self, x: f64, y: f64) -> bool {
+        if x < self.lo.x || x > self.hi.x || y < self.lo.y || y > self.hi.y {
+            return false;
+        }
+        self.shadows.iter().any(|[a, b, c]| {
+            let side = |p: &[f64; 2], q: &[f64; 2]| {
+                (q[0] - p[0]) * (y - p[1]) - (q[1] - p[1]) * (x - p[0])
+            };
+            let (s0, s1, s2) = (side(a, b), side(b, c), side(c, a));
+            (s0 >= 0.0 && s1 >= 0.0 && s2 >= 0.0) || (s0 <= 0.0 && s1 <= 0.0 && s2 <= 0.0)
+        })
+    }
+}
+
+/// What the deposition of a bay made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BayBed {
+    /// Stones of the lower bed and of the crib and shoulder, after levelling.
+    pub lower: usize,
+    pub upper: usize,
+    /// Height of the formation (m, world z).
+    pub formation: f64,
+    pub settled: Settled,
+}
+
+/// The bay's walls: the formation, the symmetry planes (y = 0, y = crib, and x = 0 with `x_symmetry`), and
+/// the slopes' temporary walls, last so that taking them away leaves the others' indices; with the number of
+/// slope walls.
+fn bay_walls(
+    bay: &BayConfig,
+    s: &SleeperSurface,
+    formation: f64,
+    wall: u32,
+    floor: u32,
+) -> (Vec<Wall>, usize) {
+    let crest = s.hi.z;
+    let slope = bay.shoulder_slope;
+    let mut walls = vec![
+        Wall::new(Vector3::new(0.0, 0.0, formation), Vector3::z(), floor),
+        Wall::new(Vector3::zeros(), Vector3::y(), wall),
+        Wall::new(Vector3::new(0.0, bay.crib, 0.0), -Vector3::y(), wall),
+    ];
+    if bay.x_symmetry {
+        walls.push(Wall::new(Vector3::zeros(), Vector3::x(), wall));
+    }
+    let first_slope = walls.len();
+    // Inside the right slope: (x − x_c) + slope·(z − crest) < 0, x_c the crest's abscissa; the left one
+    // mirrors it.
+    if !bay.x_symmetry {
+        walls.push(Wall::new(
+            Vector3::new(s.lo.x - bay.shoulder_width, 0.0, crest),
+            Vector3::new(1.0, 0.0, -slope),
+            wall,
+        ));
+    }
+    walls.push(Wall::new(
+        Vector3::new(s.hi.x + bay.shoulder_width, 0.0, crest),
+        Vector3::new(-1.0, 0.0, -slope),
+        wall,
+    ));
+    let n = walls.len() - first_slope;
+    (walls, n)
+}
+
+/// Whether every vertex of `shape` at `pos` turned by `rot` is at least `clearance` (m) inside every wall.
+fn inside_walls(
+    walls: &[Wall],
+    shape: &Polyhedron,
+    rot: &Matrix3<f64>,
+    pos: &Vector3<f64>,
+) -> bool {
+    shape.vertices.iter().all(|v| {
+        let w = rot * v + pos;
+        walls
+            .iter()
+            .all(|wall| wall.normal.dot(&(w - wall.point)) >= CLEARANCE)
+    })
+}
+
+/// Rains stones drawn from `spec` into `heap` until [`FULL_AFTER`] stones in a row find no resting place
+/// that `accept` takes; returns the stones with their placements.
+fn fill<R: rand::Rng>(
+    heap: &mut Heap,
+    rng: &mut R,
+    spec: &StoneSpec,
+    accept: &Accept,
+    what: &str,
+) -> Result<Vec<(Polyhedron, crate::geom::Placement)>> {
+    let mut out = Vec::new();
+    let mut misses = 0;
+    while misses < FULL_AFTER {
+        if out.len() >= MAX_STONES {
+            return Err(DemError::Config(format!(
+                "[dem.bay] the {what} takes more than {MAX_STONES} stones: is the bay far larger than meant?"
+            )));
+        }
+        let Some(shape) = random_stones(rng, spec, 1)?.pop() else {
+            break;
+        };
+        let mut placed = None;
+        for _ in 0..ROUNDS {
+            placed = heap.drop_stone(rng, out.len(), &shape, BAY_TRIES, accept)?;
+            if placed.is_some() {
+                break;
+            }
+        }
+        match placed {
+            Some(p) => {
+                out.push((shape, p));
+                misses = 0;
+            }
+            None => misses += 1,
+        }
+    }
+    tracing::info!(stones = out.len(), "{what} rained");
+    Ok(out)
+}
+
+/// What a bay is made of: its shape, the settling, the stones (drawn from `spec` with `seed`, of material
+/// index `material`).
+pub struct Bay<'a> {
+    pub config: &'a BayConfig,
+    pub deposition: &'a DepositionConfig,
+    pub spec: &'a StoneSpec,
+    pub seed: u64,
+    pub material: u32,
+}
+
+impl Bay<'_> {
+    /// Deposits the bay around the sleeper into `scene` (which holds the materials and no stones yet): walls,
+    /// container, the lower bed, the crib and shoulder, settled by the deposition (its `gap` between the lower
+    /// bed and the sleeper's base; its `keep_below` is not used: the bay levels each layer itself). `nodes` and
+    /// `triangles` are the FEM interface (m, world frame); they become the scene's FEM surface. `margin` gives
+    /// the broad-phase margin for the stones once they exist.
+    pub fn deposit(
+        &self,
+        scene: &mut Scene,
+        nodes: &[[f64; 3]],
+        triangles: &[[u32; 3]],
+        margin: &dyn Fn(&Scene) -> Result<f64>,
+    ) -> Result<BayBed> {
+        let (bay, dep, spec, material) = (self.config, self.deposition, self.spec, self.material);
+        bay.validate()?;
+        // Each layer is levelled here and relaxed once, after the walls it needed are gone.
+        let settling = DepositionConfig {
+            keep_below: None,
+            relax_duration: 0.0,
+            ..dep.clone()
+        };
+        let sleeper = SleeperSurface::new(nodes, triangles)?;
+        if sleeper.lo.y < -1e-9 || sleeper.hi.y >= bay.crib {
+            return Err(DemError::Config(format!(
+                "[dem.bay] the sleeper's surface spans y = {:.3}..{:.3} m: the bay models y in [0, crib = {} m)",
+                sleeper.lo.y, sleeper.hi.y, bay.crib
+            )));
+        }
+        if bay.x_symmetry && sleeper.lo.x < -1e-9 {
+            return Err(DemError::Config(format!(
+                "[dem.bay] x_symmetry: the sleeper's surface reaches x = {:.3} m: the quarter model needs the FEM mesh's part x >= 0",
+                sleeper.lo.x
+            )));
+        }
+        let (wall, floor) = bay.materials(scene, material)?;
+        let gap = dep.gap.unwrap_or(0.0);
+        let base = sleeper.lo.z;
+        let height = sleeper.hi.z - base;
+        let formation = base - gap - bay.depth;
+        let (walls, n_slopes) = bay_walls(bay, &sleeper, formation, wall, floor);
+        for w in walls {
+            scene.add_wall(w);
+        }
+        let slopes = scene.walls.len() - n_slopes..scene.walls.len();
+        // The bay's horizontal extent at the formation (the slopes' toes).
+        let run = bay.shoulder_slope * (sleeper.hi.z - formation);
+        let x_hi = sleeper.hi.x + bay.shoulder_width + run;
+        let x_lo = if bay.x_symmetry {
+            0.0
+        } else {
+            sleeper.lo.x - bay.shoulder_width - run
+        };
+        scene.container = Some(Container {
+            lo: Vector3::new(x_lo, 0.0, formation),
+            hi: Vector3::new(x_hi, bay.crib, sleeper.hi.z + bay.overfill * height),
+            open_top: true,
+        });
+        let r_max = spec.grading.points.last().map_or(0.1, |p| p.0);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(self.seed);
+
+        // 1. The lower bed.
+        let box_lo = Vector3::new(x_lo, 0.0, formation);
+        let box_hi = Vector3::new(x_hi, bay.crib, sleeper.hi.z + 1.0);
+        let mut heap = Heap::new(box_lo, box_hi, r_max, CLEARANCE);
+        let lower_top = formation + bay.overfill * bay.depth;
+        let slope_walls = scene.walls[slopes.clone()].to_vec();
+        let stones = fill(
+            &mut heap,
+            &mut rng,
+            spec,
+            &|shape, rot, pos| pos.z <= lower_top && inside_walls(&slope_walls, shape, rot, pos),
+            "lower bed",
+        )?;
+        for (shape, p) in stones {
+            scene.add_body(shape, p, material);
+        }
+        scene.margin = margin(scene)?;
+        let mut steps = settle(scene, &settling)?.steps;
+        // Level where the stones' tops reach about the nominal depth: a stone lying flat reaches about half its
+        // circumscribed radius above its centroid.
+        let r_mean =
+            scene.shapes.iter().map(|s| s.radius).sum::<f64>() / scene.shapes.len().max(1) as f64;
+        level(scene, formation + bay.depth - 0.5 * r_mean);
+        steps += relax(scene, dep, "relaxing the lower bed")?;
+        let dz = place_under(scene, nodes, gap)?;
+        let formation = formation + dz;
+        let lower = scene.bodies.len();
+        let depth = base - formation;
+        tracing::info!(
+            stones = lower,
+            shift = dz,
+            formation,
+            depth,
+            "lower bed levelled under the sleeper"
+        );
+        // Raised by more than a stone's half size: the settled heap did not reach the level, and the bed
+        // under the sleeper is thinner than asked.
+        if dz > 0.5 * r_mean {
+            tracing::warn!(
+                depth,
+                asked = bay.depth,
+                "the settled lower bed stayed below its level: raise [dem.bay] overfill for the full depth"
+            );
+        }
+
+        // 2. The crib and the shoulders, around the sleeper held fixed.
+        scene.set_fem_surface(nodes, triangles)?;
+        let mut heap = Heap::new(box_lo, box_hi, r_max, CLEARANCE);
+        for b in &scene.bodies {
+            heap.add_fixed(scene.shapes[b.shape as usize].clone(), b.pos, b.rot());
+        }
+        for k in 0..scene.fem.triangles.len() {
+            let (prism, at) = Polyhedron::from_vertices(&scene.fem.prism_vertices(k))?;
+            heap.add_fixed(
+                prism,
+                at.centroid,
+                at.rotation.to_rotation_matrix().into_inner(),
+            );
+        }
+        let upper_top = sleeper.hi.z + (bay.overfill - 1.0) * height;
+        let slope_walls = scene.walls[slopes.clone()].to_vec();
+        let stones = fill(
+            &mut heap,
+            &mut rng,
+            spec,
+            &|shape, rot, pos| {
+                pos.z <= upper_top
+                    && !sleeper.covers(pos.x, pos.y)
+                    && inside_walls(&slope_walls, shape, rot, pos)
+            },
+            "crib and shoulder",
+        )?;
+        for (shape, p) in stones {
+            scene.add_body(shape, p, material);
+        }
+        steps += settle(scene, &settling)?.steps;
+        level(scene, sleeper.hi.z);
+
+        // 3. The slopes stand free; the bay relaxes at the real masses and friction.
+        scene.remove_walls(slopes);
+        steps += relax(scene, dep, "relaxing the bay")?;
+        let upper = scene.bodies.len() - lower;
+        let settled = Settled {
+            steps,
+            time: 0.0,
+            max_speed: crate::deposition::max_speed(scene),
+            cached: false,
+        };
+        scene.time = 0.0;
+        scene.step_count = 0;
+        tracing::info!(
+            lower,
+            upper,
+            formation,
+            max_speed = settled.max_speed,
+            "ballast bay deposited"
+        );
+        Ok(BayBed {
+            lower,
+            upper,
+            formation,
+            settled,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shadow test on a unit square made of two triangles: inside, on an edge, and outside.
+    #[test]
+    fn covers_is_the_union_of_the_triangles_shadows() {
+        let nodes = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.2],
+        ];
+        let s = SleeperSurface::new(&nodes, &[[0, 1, 2], [0, 2, 3]]).unwrap();
+        assert!(s.covers(0.5, 0.2) && s.covers(0.2, 0.7) && s.covers(1.0, 0.5));
+        assert!(!s.covers(1.01, 0.5) && !s.covers(0.5, -0.01));
+    }
+
+    /// The slopes' walls hold the bay's trapezoid: the crest (sleeper end + shoulder width, sleeper top) and
+    /// the toe (crest + slope × height, formation) lie on them, and a point inside the bay is inside both.
+    #[test]
+    fn slope_walls_pass_through_crest_and_toe() {
+        let bay: BayConfig = toml::from_str("wall_material = \"w\"").unwrap();
+        let nodes = [[-1.3, 0.0, 0.0], [1.3, 0.15, 0.2], [1.3, 0.0, 0.0]];
+        let s = SleeperSurface::new(&nodes, &[[0, 1, 2]]).unwrap();
+        let (walls, n_slopes) = bay_walls(&bay, &s, -0.3, 0, 0);
+        assert_eq!((walls.len(), n_slopes), (5, 2));
+        let right = &walls[4];
+        let crest = Vector3::new(1.7, 0.1, 0.2);
+        let toe = Vector3::new(1.7 + 1.5 * 0.5, 0.1, -0.3);
+        for p in [crest, toe] {
+            assert!(right.normal.dot(&(p - right.point)).abs() < 1e-12);
+        }
+        let left = &walls[3];
+        assert!(
+            left.normal
+                .dot(&(Vector3::new(-1.7 - 0.75, 0.0, -0.3) - left.point))
+                .abs()
+                < 1e-12
+        );
+        let inside = Vector3::new(0.0, 0.1, 0.0);
+        assert!(
+            walls
+                .iter()
+                .all(|w| w.normal.dot(&(inside - w.point)) > 0.0)
+        );
+    }
+}
