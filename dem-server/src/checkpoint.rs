@@ -7,7 +7,7 @@ use crate::error::{DemError, Result};
 use crate::scene::Scene;
 
 /// Format version of checkpoint blobs; bump on any change of `Scene`'s serialised layout.
-pub const CHECKPOINT_VERSION: u32 = 5;
+pub const CHECKPOINT_VERSION: u32 = 6;
 
 #[derive(Serialize, Deserialize)]
 struct Blob<S> {

@@ -300,7 +300,14 @@ impl DemConfig {
         let spec = b.spec()?;
         let material = self.material(scene, &b.material, "ballast.material")?;
         let mut key = self.bed_key(base)?;
-        key.push_str(&format!("\nbay gap {:?}\n", dep.gap));
+        // The keys a box bed does not depend on, but a bay deposited against the sleeper's prisms does.
+        key.push_str(&format!(
+            "\nbay gap {:?} prism thickness {:?} prism material {:?} prism version {}\n",
+            dep.gap,
+            self.fem_thickness_factor,
+            self.fem_material,
+            crate::fem_surface::PRISM_VERSION
+        ));
         let bits: Vec<u8> = nodes
             .iter()
             .flatten()

@@ -2,17 +2,26 @@
 //!
 //! Triangle (v0, v1, v2) has outward normal n = (v1−v0)×(v2−v0)/|…| (out of the FEM body). Its prism is
 //! {x : n·(x−v0) ≤ 0, n·(x−v0) ≥ −t, inside the three side planes}, thickness t = factor·√(2A_ref) fixed from
-//! the reference area. Where the surface folds sharply (a convex edge whose faces meet at less than 90°,
-//! such as the base and a sloped side of a sleeper), the prism extruded along −n would reach past the
-//! neighbouring face, out of the body; there the neighbour's plane bounds the prism as well
-//! ([`FemSurface::prism`]). Contact forces are split to the nodes by the barycentric weights of the
-//! contact point projected on the triangle (clamped to it), and the triangle's velocity at that point is the
-//! same interpolation of the nodal velocities, so Σ nodal forces = Σ contact forces exactly (Σ wᵢ = 1).
+//! the reference area. Across an edge shared with a neighbour the side plane is the bisector of the two
+//! faces (the plane through the edge that halves the dihedral angle), across a free edge the plane through
+//! the edge along n. So the prisms tile the body's skin, every point of it in the prism of the face nearest
+//! to it, and a stone's overlap V = Σ Vᵢ is counted once: the contact forces Σ kn·Vᵢ·(−nᵢ) at the overlaps'
+//! centroids are then the gradient of the potential kn·∫ (depth below the nearest face) dV, and a stone
+//! that bounces off an edge leaves with the energy it came with. (Side planes along n overlap inside a
+//! convex edge, where both prisms count the body's corner, and leave a gap inside a concave one: a stone
+//! rolled over a 90° edge then gained up to 20× its energy, see `dem-server/tests/fem_particles.rs`.)
+//! Contact forces are split to the nodes by the barycentric weights of the contact point projected on the
+//! triangle (clamped to it), and the triangle's velocity at that point is the same interpolation of the
+//! nodal velocities, so Σ nodal forces = Σ contact forces exactly (Σ wᵢ = 1).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{DemError, Result};
+
+/// Version of the prisms' geometry, part of the cache key of a bed deposited against them (a bay): 2 since
+/// the sides at shared edges are the faces' bisectors (1: along the normals).
+pub const PRISM_VERSION: u32 = 2;
 
 /// Default prism thickness relative to √(2A) (`[dem] fem_thickness_factor`, and the `dem-server contact`
 /// tool's triangles without a `thickness`).
@@ -28,40 +37,74 @@ pub fn prism_thickness(c: &[Vector3<f64>; 3], factor: f64) -> Option<f64> {
 }
 
 /// One FEM particle: the prism of thickness t under triangle `corners` (outward normal n, see the module
-/// doc), as the convex region {x : nⱼ·x ≤ dⱼ} of its clip planes (world frame, m): the 5 of
-/// [`prism_planes`], and up to 3 planes of wedge neighbours.
+/// doc), as the convex region {x : nⱼ·x ≤ dⱼ} of its 5 clip planes (world frame, m): the triangle's, the
+/// bottom's and one side plane per edge.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prism {
     /// Triangle corners (m).
     pub corners: [Vector3<f64>; 3],
     /// Thickness t (m).
     pub thickness: f64,
-    planes: [(Vector3<f64>, f64); 8],
-    len: usize,
+    planes: [(Vector3<f64>, f64); 5],
 }
 
 impl Prism {
-    /// The prism of thickness t under triangle `corners`, bounded by its own 5 planes only.
+    /// The right prism of thickness t under triangle `corners`: side planes through the edges along n.
     pub fn new(corners: [Vector3<f64>; 3], thickness: f64) -> Prism {
-        let mut planes = [(Vector3::zeros(), 0.0); 8];
-        planes[..5].copy_from_slice(&prism_planes(&corners, thickness));
         Prism {
             corners,
             thickness,
-            planes,
-            len: 5,
+            planes: prism_planes(&corners, thickness),
         }
     }
 
-    /// Bounds the prism by one more plane (n·x ≤ d); at most 3 are added.
-    fn bound(&mut self, plane: (Vector3<f64>, f64)) {
-        self.planes[self.len] = plane;
-        self.len += 1;
+    /// Replaces the side plane of edge `e` (v_e → v_(e+1)) by the bisector of this face and the neighbour's
+    /// face of unit outward normal `nm` across it; kept when the faces are coplanar or fold flat onto each
+    /// other (the bisector would not separate them).
+    fn bisect(&mut self, e: usize, nm: &Vector3<f64>) {
+        let c = &self.corners;
+        let (a, b, third) = (c[e], c[(e + 1) % 3], c[(e + 2) % 3]);
+        let n = triangle_normal(c);
+        let edge = b - a;
+        // The bisector contains the edge and n + nm; its normal is along n − nm, turned away from the face.
+        let Some(mut s) = (n - nm).try_normalize(1e-9) else {
+            return;
+        };
+        let inside = s.dot(&(third - a));
+        if inside.abs() <= 1e-9 * edge.norm() {
+            return;
+        }
+        if inside > 0.0 {
+            s = -s;
+        }
+        self.planes[2 + e] = (s, s.dot(&a));
     }
 
     /// The clip planes (n·x ≤ d, world frame, m).
     pub fn planes(&self) -> &[(Vector3<f64>, f64)] {
-        &self.planes[..self.len]
+        &self.planes
+    }
+
+    /// The 6 corners of the prism (m): the triangle's, then where the two side planes through each corner meet
+    /// the bottom plane; their convex hull is the prism. A bottom corner is kept within 4 t of its top corner:
+    /// only folds of more than about 150° (knife edges) tilt a corner's line that far, and a prism's bounding
+    /// box should not run away there.
+    pub fn vertices(&self) -> [Vector3<f64>; 6] {
+        let c = &self.corners;
+        let n = triangle_normal(c);
+        let t = self.thickness;
+        let bottom = |i: usize| {
+            // Side planes of the edges into and out of corner i: (i−1 → i) and (i → i+1).
+            let (sa, sb) = (self.planes[2 + (i + 2) % 3].0, self.planes[2 + i].0);
+            let d = sa.cross(&sb);
+            let along = n.dot(&d);
+            if along.abs() < 1e-12 * d.norm().max(1e-300) {
+                return c[i] - t * n;
+            }
+            let step = d * (-t / along);
+            c[i] + step * (4.0 * t / step.norm()).min(1.0)
+        };
+        [c[0], c[1], c[2], bottom(0), bottom(1), bottom(2)]
     }
 }
 
@@ -75,9 +118,9 @@ pub struct FemSurface {
     pub velocities: Vec<Vector3<f64>>,
     /// Prism thickness per triangle (m).
     pub thickness: Vec<f64>,
-    /// Per triangle, for its edges v0→v1, v1→v2, v2→v0: the neighbour across the edge whose plane also
-    /// bounds the prism ([`NO_WEDGE`] for none), see [`wedge_neighbours`].
-    pub wedge: Vec<[u32; 3]>,
+    /// Per triangle, for its edges v0→v1, v1→v2, v2→v0: the neighbour across the edge ([`NO_NEIGHBOUR`] for
+    /// none), whose face and this one's bisector is the prism's side there, see [`edge_neighbours`].
+    pub neighbours: Vec<[u32; 3]>,
     /// Force by the stones on each node during the last step (N).
     pub nodal_forces: Vec<Vector3<f64>>,
     /// Material group index of the FEM particles.
@@ -121,7 +164,7 @@ impl FemSurface {
             thickness.push(th);
         }
         Ok(FemSurface {
-            wedge: wedge_neighbours(&pos, triangles),
+            neighbours: edge_neighbours(triangles),
             triangles: triangles.to_vec(),
             velocities: vec![Vector3::zeros(); pos.len()],
             nodal_forces: vec![Vector3::zeros(); pos.len()],
@@ -154,15 +197,13 @@ impl FemSurface {
         self.triangles[k].map(|i| self.positions[i as usize])
     }
 
-    /// Prism k at the current positions: [`Prism::new`] of the triangle, bounded by the current plane of each
-    /// [`FemSurface::wedge`] neighbour.
+    /// Prism k at the current positions: [`Prism::new`] of the triangle, its side at each
+    /// [`FemSurface::neighbours`] edge the bisector with the neighbour's current face.
     pub fn prism(&self, k: usize) -> Prism {
         let mut p = Prism::new(self.corners(k), self.thickness[k]);
-        for &m in self.wedge.get(k).into_iter().flatten() {
-            if m != NO_WEDGE {
-                let cm = self.corners(m as usize);
-                let n = triangle_normal(&cm);
-                p.bound((n, n.dot(&cm[0])));
+        for (e, &m) in self.neighbours.get(k).into_iter().flatten().enumerate() {
+            if m != NO_NEIGHBOUR {
+                p.bisect(e, &triangle_normal(&self.corners(m as usize)));
             }
         }
         p
@@ -177,34 +218,28 @@ impl FemSurface {
             .sum::<Vector3<f64>>()
     }
 
-    /// The 6 vertices of prism k (top triangle then bottom).
+    /// The 6 vertices of prism k (top triangle then bottom), see [`Prism::vertices`].
     pub fn prism_vertices(&self, k: usize) -> [Vector3<f64>; 6] {
-        let [a, b, c] = self.corners(k);
-        let n = (b - a).cross(&(c - a)).normalize() * self.thickness[k];
-        [a, b, c, a - n, b - n, c - n]
+        self.prism(k).vertices()
     }
 }
 
-/// No wedge neighbour across an edge.
-pub const NO_WEDGE: u32 = u32::MAX;
+/// No neighbour across an edge.
+pub const NO_NEIGHBOUR: u32 = u32::MAX;
 
-/// For every triangle and edge (v0→v1, v1→v2, v2→v0), the neighbour across the edge when the edge is convex
-/// and the two outward normals turn by more than 60° (n·n' < 1/2), else [`NO_WEDGE`]. A prism reaches past the
-/// neighbour's plane only when the turn exceeds 90° (the faces meet at less than 90°); the margin keeps a
-/// deforming body's wedges. Neighbours are found by the shared edge traversed the other way (consistently
-/// oriented surfaces; edges of three or more triangles have none). Convexity: this triangle's third vertex
-/// lies strictly inside the neighbour's plane (by more than 1e-9 of the edge's length).
-pub fn wedge_neighbours(pos: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
+/// For every triangle and edge (v0→v1, v1→v2, v2→v0), the neighbour across the edge, else [`NO_NEIGHBOUR`]:
+/// the triangle that has the edge traversed the other way (consistently oriented surfaces). An edge of three
+/// or more triangles, or one traversed twice the same way (an inconsistently oriented surface), has none.
+pub fn edge_neighbours(triangles: &[[u32; 3]]) -> Vec<[u32; 3]> {
     // Directed edge -> the triangle that has it.
     let mut edges: std::collections::HashMap<(u32, u32), u32> =
         std::collections::HashMap::with_capacity(3 * triangles.len());
     for (k, t) in triangles.iter().enumerate() {
         for e in 0..3 {
             let key = (t[e], t[(e + 1) % 3]);
-            // A repeated directed edge marks a non-manifold or inconsistently oriented surface.
             edges
                 .entry(key)
-                .and_modify(|v| *v = NO_WEDGE)
+                .and_modify(|v| *v = NO_NEIGHBOUR)
                 .or_insert(k as u32);
         }
     }
@@ -212,25 +247,15 @@ pub fn wedge_neighbours(pos: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<[u3
         .iter()
         .enumerate()
         .map(|(k, t)| {
-            let ck = t.map(|i| pos[i as usize]);
-            let nk = triangle_normal(&ck);
             std::array::from_fn(|e| {
                 let (a, b) = (t[e], t[(e + 1) % 3]);
-                let Some(&m) = edges.get(&(b, a)) else {
-                    return NO_WEDGE;
-                };
-                if m == NO_WEDGE || m as usize == k || edges.get(&(a, b)) != Some(&(k as u32)) {
-                    return NO_WEDGE;
-                }
-                let cm = triangles[m as usize].map(|i| pos[i as usize]);
-                let nm = triangle_normal(&cm);
-                let third = ck[(e + 2) % 3];
-                let edge_len = (ck[(e + 1) % 3] - ck[e]).norm();
-                let convex = nm.dot(&(third - ck[e])) < -1e-9 * edge_len;
-                if convex && nk.dot(&nm) < 0.5 {
-                    m
-                } else {
-                    NO_WEDGE
+                match (edges.get(&(b, a)), edges.get(&(a, b))) {
+                    (Some(&m), Some(&own))
+                        if m != NO_NEIGHBOUR && m as usize != k && own as usize == k =>
+                    {
+                        m
+                    }
+                    _ => NO_NEIGHBOUR,
                 }
             })
         })

@@ -185,14 +185,14 @@ fn triangles_follow_received_positions() {
 /// normal −z, y ≤ 0.15 m) meeting a side face that rises inwards at 16.9° from the vertical (to y = 0.1175
 /// m at z = 0.107 m), an interior angle of 73.1°. Extruded along their inward normals, the prisms reach past
 /// the other face: the side face's (t = 75 mm) by a wedge under the base, z ≥ 0.303 (y − 0.15), the base's
-/// (t = 87 mm) beyond the sloped face. Bounded by the neighbour's plane they stay in the body. Checks:
-/// - a cube 2 mm under the base at the edge (y 0.125–0.145 m) touches nothing (unbounded: the wedge, 4.5–7.6
-///   mm deep there, overlaps it by 1.8e-6 m³);
+/// (t = 87 mm) beyond the sloped face. Their sides at the edge are the bisector of the two faces, so they stay
+/// in the body and do not overlap. Checks:
+/// - a cube 2 mm under the base at the edge (y 0.125–0.145 m) touches nothing (a prism along the normal: the
+///   wedge, 4.5–7.6 mm deep there, overlaps it by 1.8e-6 m³);
 /// - a cube beside the sloped face, outside the body, touches nothing;
-/// - a cube entering the base 2 mm at the edge overlaps both prisms by its slab in the body, 2·a²·2 mm: near
-///   a convex edge the two prisms share the body's corner, and both count it (as with any prism
-///   extrusion; a 90° edge does the same);
-/// - the same cube away from the edge, beyond the side prism's reach, overlaps the base prisms only, a²·2 mm.
+/// - a cube entering the base 2 mm at the edge overlaps the prisms by its slab in the body, a²·2 mm, counted
+///   once (prisms along the normals share the body's corner and count it twice, 2·a²·2 mm);
+/// - the same cube away from the edge overlaps the base prisms only, a²·2 mm.
 ///
 /// The volumes are exact clippings: tolerance round-off, 1e-9 relative.
 #[test]
@@ -236,13 +236,138 @@ fn prisms_at_a_sharp_edge_stay_inside_the_body() {
     assert_eq!(beside, 0.0, "outside the sloped face");
     let edge = volume_at([0.0, 0.135, 2e-3 - 0.5 * a]);
     assert!(
-        (edge - 2.0 * slab).abs() < 1e-9 * slab,
-        "at the edge: V = {edge} vs 2 a² 2 mm = {}",
-        2.0 * slab
+        (edge - slab).abs() < 1e-9 * slab,
+        "at the edge: V = {edge} vs a² 2 mm = {slab}"
     );
     let inner = volume_at([0.0, 0.04, 2e-3 - 0.5 * a]);
     assert!(
         (inner - slab).abs() < 1e-9 * slab,
         "away from the edge: V = {inner} vs a² 2 mm = {slab}"
     );
+}
+
+/// The 12 triangles of the cube [−h, h]³ (node k at (±h, ±h, ±h), bit 0 → x, bit 1 → y, bit 2 → z), wound
+/// counter-clockwise seen from outside (`inward`: reversed, the surface of a box's inside).
+fn cube_surface(h: f64, inward: bool) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let nodes: Vec<[f64; 3]> = (0..8)
+        .map(|i| {
+            [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64]
+                .map(|b| h * (2.0 * b - 1.0))
+        })
+        .collect();
+    // Each face as a quad counter-clockwise from outside.
+    let quads = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut tris = Vec::new();
+    for q in quads {
+        for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+            tris.push(if inward { [t[0], t[2], t[1]] } else { t });
+        }
+    }
+    (nodes, tris)
+}
+
+/// A stone's kinetic energy after each of its contacts with a fixed FEM surface, relative to before: `shots`
+/// stones of the random generator (45 mm, random orientation and spin) started at `start(rng)` (position,
+/// velocity), no gravity, friction or damping, stepped at a tenth of the critical step until they have
+/// left the surface `bounces` times. Returns each shot's energy ratio after its last bounce.
+fn bounce_energy(
+    nodes: &[[f64; 3]],
+    tris: &[[u32; 3]],
+    shots: usize,
+    bounces: usize,
+    start: impl Fn(&mut rand_pcg::Pcg64) -> (Vector3<f64>, Vector3<f64>),
+) -> Vec<f64> {
+    let mut r = rng(5);
+    (0..shots)
+        .map(|_| {
+            let mut s = Scene::new(
+                vec![
+                    Material::new("stone", 1e10, 0.25, 0.0, 2700.0),
+                    Material::new("fem", 1e10, 0.25, 0.0, 2400.0),
+                ],
+                Vector3::zeros(),
+                0.0,
+                1e-3,
+            )
+            .unwrap();
+            s.fem_material = 1;
+            s.set_fem_surface(nodes, tris).unwrap();
+            let (p, _) = dem::ballast::generator::random_stone(&mut r, 0.045, 0.7, 0.65).unwrap();
+            let (x0, v0) = start(&mut r);
+            let rotation = random_rotation(&mut r);
+            s.add_body(
+                p,
+                Placement {
+                    centroid: x0,
+                    rotation,
+                },
+                0,
+            );
+            s.bodies[0].vel = v0;
+            let w = Vector3::from_fn(|_, _| r.random_range(-10.0..10.0));
+            s.bodies[0].set_angvel(w);
+            let e0 = s.bodies[0].kinetic_energy();
+            let dt = 0.1 * s.critical_dt();
+            let (mut left, mut touching) = (0, false);
+            for _ in 0..3_000_000 {
+                s.step(dt);
+                let now = s.pairs.iter().any(|p| p.result.is_some());
+                if touching && !now {
+                    left += 1;
+                    if left == bounces {
+                        break;
+                    }
+                }
+                touching = now;
+            }
+            assert_eq!(left, bounces, "the stone did not bounce {bounces} times");
+            s.bodies[0].kinetic_energy() / e0
+        })
+        .collect()
+}
+
+/// Without friction or damping, contact with the FEM surface is elastic: a stone thrown at the edges and
+/// corners of a closed FEM block (every edge convex, 90°) and one bounced five times around the inside of a
+/// FEM box (every edge concave) leave each contact with the kinetic energy they brought. The prisms meet on
+/// the bisectors of the faces, so the contact forces are the gradient of one potential (the module doc of
+/// `fem_surface`), and the symplectic step conserves a modified energy that equals the kinetic energy
+/// wherever the force is zero: what is left is round-off (measured 2e-11 and 8e-11); asserted to 1e-6.
+/// Prisms extruded along the normals, which overlap inside a convex edge (both count the block's corner)
+/// and leave a gap inside a concave one, sent the stones off the block's edges with 1.7–43× their energy.
+#[test]
+fn bounces_off_edges_and_corners_keep_the_energy() {
+    let h = 0.06;
+    let (nodes, tris) = cube_surface(h, false);
+    let outside = bounce_energy(&nodes, &tris, 24, 1, |r| {
+        // Aim at a random point of a random edge of the block, from 50 mm out, along a direction near the
+        // edge's outward diagonal, at 2 m/s.
+        let axis = r.random_range(0..3);
+        let mut target = Vector3::from_fn(|_, _| if r.random::<bool>() { h } else { -h });
+        target[axis] = r.random_range(-h..h);
+        let mut out = target.normalize();
+        out[axis] = 0.0;
+        let dir =
+            (out.normalize() + Vector3::from_fn(|_, _| r.random_range(-0.3..0.3))).normalize();
+        (target + 0.05 * dir, -2.0 * dir)
+    });
+    let (nodes, tris) = cube_surface(0.07, true);
+    let inside = bounce_energy(&nodes, &tris, 12, 5, |r| {
+        let dir = Vector3::from_fn(|_, _| r.random_range(-1.0..1.0)).normalize();
+        (Vector3::zeros(), 2.0 * dir)
+    });
+    for (what, e) in [("outside the block", outside), ("inside the box", inside)] {
+        let worst = e.iter().fold(0.0f64, |m, x| m.max((x - 1.0).abs()));
+        println!(
+            "{what}: worst |E_after/E_before - 1| = {worst:.2e} over {} shots",
+            e.len()
+        );
+        assert!(worst < 1e-6, "{what}: energy ratios {e:?}");
+    }
 }
