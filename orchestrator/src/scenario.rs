@@ -30,6 +30,8 @@ struct File {
     plot: Vec<Spanned<crate::reports::plots::PlotSpec>>,
     /// `[cycles]`: per-cycle report of a cyclically loaded run.
     cycles: Option<Spanned<crate::reports::cycles::CycleSpec>>,
+    /// `[push]`: report of a displacement-controlled push.
+    push: Option<Spanned<crate::reports::push::PushSpec>>,
 }
 
 /// Wall time between the checkpoints a scenario gets without asking (s): five minutes of work
@@ -150,6 +152,8 @@ pub struct Scenario {
     pub plots: Vec<(crate::reports::plots::PlotSpec, usize)>,
     /// The `[cycles]` table and its line.
     pub cycles: Option<(crate::reports::cycles::CycleSpec, usize)>,
+    /// The `[push]` table and its line.
+    pub push: Option<(crate::reports::push::PushSpec, usize)>,
 }
 
 impl Scenario {
@@ -281,6 +285,11 @@ impl Scenario {
                 .check_values()
                 .map_err(|m| err(at(c.span()), m))?;
         }
+        if let Some(p) = &file.push {
+            p.get_ref()
+                .check_values()
+                .map_err(|m| err(at(p.span()), m))?;
+        }
         let window = match &file.coupling {
             None => None,
             Some(c) => {
@@ -382,6 +391,10 @@ impl Scenario {
                 .cycles
                 .as_ref()
                 .map(|c| (c.get_ref().clone(), line_of(&text, c.span().start))),
+            push: file
+                .push
+                .as_ref()
+                .map(|p| (p.get_ref().clone(), line_of(&text, p.span().start))),
             text,
         })
     }

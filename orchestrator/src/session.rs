@@ -129,7 +129,7 @@ fn write_reports(
     mut result: Result<Totals, RunError>,
     totals: Option<Totals>,
 ) -> Result<Summary, RunError> {
-    let cycle_lines = reports::write_cycle_report(sc, out);
+    let cycle_lines = reports::write_derived_reports(sc, out);
     let report = match (&result, cycle_lines) {
         (Ok(_), Some(lines)) => lines,
         _ => Vec::new(),

@@ -403,3 +403,32 @@ fn bad_track_bay_values_name_the_key() {
         assert!(stderr.contains(key), "stderr lacks {key:?}:\n{stderr}");
     }
 }
+
+/// `orchestrator check` refuses the reports' bad values, naming the key: a `[push]` with a zero bin, and a
+/// `[cycles]` fit of a column that the cycle report does not hold. (Monitor names are checked when the
+/// participants have said which they report, before the first step; unit-tested in
+/// `orchestrator/src/reports/`.)
+#[test]
+fn bad_report_tables_name_the_key() {
+    let push = shipped_scenario("track-bay-push-quick.toml");
+    let quick = shipped_scenario("ballast-sleeper-quick.toml");
+    for (text, from, to, key) in [
+        (
+            &push,
+            "at = [0.002]\n",
+            "at = [0.002]\nbin = 0.0\n",
+            "push.bin must be a positive length",
+        ),
+        (
+            &quick,
+            "fit_log = [\"fem.zmax_uz\"]",
+            "fit_log = [\"fem.zmin_uz\"]",
+            "cycles.fit_log: 'fem.zmin_uz' is not one of cycles.columns",
+        ),
+    ] {
+        assert!(text.contains(from), "scenario lacks {from:?}");
+        let (code, _, stderr) = check_with_files(&text.replacen(from, to, 1), &[]);
+        assert_eq!(code, Some(2), "{key}: {stderr}");
+        assert!(stderr.contains(key), "stderr lacks {key:?}:\n{stderr}");
+    }
+}

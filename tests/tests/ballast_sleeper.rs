@@ -41,7 +41,16 @@ fn quick_ballast_sleeper_settles_balances_and_stays_in_the_box() {
             "fem_history.csv: {row:?}"
         );
     }
-    assert!(r.read("summary.txt").contains("cycles_completed = 2"));
+    let summary = r.read("summary.txt");
+    assert!(summary.contains("cycles_completed = 2"), "{summary}");
+    // The cycle report's derived figures are there and are numbers (their arithmetic is unit-tested in
+    // orchestrator/src/reports/cycles.rs): a bed that carries the pulses has a positive stiffness.
+    let k = summary_value(&summary, "stiffness_kN_per_mm");
+    assert!(k.is_finite() && k > 0.0, "stiffness {k} kN/mm");
+    assert!(
+        summary.contains("log_fit.\"fem.zmax_uz\" = { a = "),
+        "{summary}"
+    );
     for png in ["settlement.png", "reaction-vs-load.png"] {
         assert!(r.out.join(png).exists(), "{png} missing");
     }

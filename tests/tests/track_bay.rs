@@ -1,10 +1,12 @@
 //! The shipped `scenarios/track-bay-quick.toml` end to end with the real `dem-server` and
 //! `fem-server` (issue 14, item 6 on the quick bay): a 0.3 m section of a concrete sleeper (half
 //! model, y >= 0) in a bay deposited around it at setup — a lower bed, crib ballast up to its top and
-//! a shoulder beyond each end — laid, preloaded to 2.5 kN and held.
+//! a shoulder beyond each end — laid, preloaded to 2.5 kN and held; and
+//! `scenarios/track-bay-push-quick.toml`, the same section on the same bay pushed along its length.
 
 mod common;
 
+use std::sync::Mutex;
 use std::time::Duration;
 
 use common::*;
@@ -14,6 +16,34 @@ const G: f64 = 9.81;
 /// Weight of the modelled half section (N): the box [-0.15, 0.15] x [0, 0.15] x [0, 0.2] m of
 /// concrete at 2400 kg/m^3 (the test checks that the scenario still says so).
 const WEIGHT: f64 = 0.3 * 0.15 * 0.2 * 2400.0 * G;
+
+/// The two scenarios share one bay (the same cache key): the second test waits for the first, so
+/// that the bay is deposited once and taken from the cache after.
+static ONE_BAY_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// Runs the shipped scenario `file` (after checking that it still says each of `facts`, which the test's
+/// bounds rest on), one bay at a time, and checks the run's common ground: exit 0, every monitor finite,
+/// (b) no stone out of the bay at any step. Returns the run and its monitors.
+fn run_bay(file: &str, tag: &str, facts: &[&str]) -> (Run, CsvTable) {
+    let text = shipped_scenario(file);
+    for fact in facts {
+        assert!(text.contains(fact), "{file} changed: {fact}");
+    }
+    let r = {
+        let _bay = ONE_BAY_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        start_with_files(tag, &text, &[]).wait(Duration::from_secs(900))
+    };
+    r.assert_code(0);
+    let csv = r.csv("monitors.csv");
+    assert_monitors_finite(&csv);
+    let outside = csv_column(&csv, "dem.outside");
+    assert!(
+        outside.iter().all(|&n| n == 0.0),
+        "{} stones left the bay",
+        outside.iter().fold(0.0f64, |a, &b| a.max(b))
+    );
+    (r, csv)
+}
 
 /// On one run of the quick bay:
 /// - (b) no stone leaves the bay's container at any step;
@@ -30,36 +60,24 @@ const WEIGHT: f64 = 0.3 * 0.15 * 0.2 * 2400.0 * G;
 /// - no value of any monitor is NaN or infinite.
 #[test]
 fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
-    let text = shipped_scenario("track-bay-quick.toml");
-    for fact in [
-        "max = [0.15, 0.15, 0.2]",
-        "density = 2400.0 }",
-        "traction = [0.0, 0.0, -55555.56]",
-        "t_end = 0.05",
-        "duration = 0.1 ",
-        "contact_force = [\"ymax\", \"xmin\", \"xmax\"]",
-    ] {
-        assert!(
-            text.contains(fact),
-            "the quick bay scenario changed: {fact}"
-        );
-    }
-    let r = start_with_files("tbq", &text, &[]).wait(Duration::from_secs(900));
-    r.assert_code(0);
+    let (r, csv) = run_bay(
+        "track-bay-quick.toml",
+        "tbq",
+        &[
+            "max = [0.15, 0.15, 0.2]",
+            "density = 2400.0 }",
+            "traction = [0.0, 0.0, -55555.56]",
+            "t_end = 0.05",
+            "duration = 0.1 ",
+            "contact_force = [\"ymax\", \"xmin\", \"xmax\"]",
+        ],
+    );
     let log = r.read("logs/dem.log");
     assert!(
         log.contains("ballast bay deposited") || log.contains("ballast bed from the cache"),
         "no bay in the DEM's log"
     );
-    let csv = r.csv("monitors.csv");
-    assert_monitors_finite(&csv);
     let time = csv_column(&csv, "time");
-    let outside = csv_column(&csv, "dem.outside");
-    assert!(
-        outside.iter().all(|&n| n == 0.0),
-        "{} stones left the bay",
-        outside.iter().fold(0.0f64, |a, &b| a.max(b))
-    );
     let (a, b) = (0.075, 0.1);
     let mean = |name: &str| window_mean(&time, &csv_column(&csv, name), a, b);
     let (side, left, right) = (
@@ -92,5 +110,90 @@ fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
         ((reaction - expected) / expected).abs() < 0.05,
         "[{a}, {b}] s: reaction {reaction:.1} N, load + weight {expected:.1} N"
     );
+    r.assert_clean();
+}
+
+/// On one run of the quick push (item 6 (b), (c)): the section, laid under its own weight, pushed
+/// along +x by its top's prescribed displacement at 25 mm/s to 5 mm:
+/// - (b) no stone leaves the bay at any step;
+/// - (c) the resistance (the ballast's x force on the section, in 0.2 mm bins of the push, the laying
+///   left out) rises from bin to bin up to its peak — each bin's mean above the one before. Over a
+///   0.2 mm bin (about 470 samples) the mean's own scatter is ~0.2 N against rises of 5-30 N in this
+///   bed, so a dip is a softening of the bed, not noise;
+/// - (c) in every bin where the resistance exceeds a tenth of its peak, the base's (zmin), the crib's
+///   (ymax) and the shoulders' (xmin, xmax) shares add up to the whole within 1 % (the issue's bound):
+///   the shares are the FEM's split of the same nodal forces the DEM sums, so a miss is a part of the
+///   surface counted twice or not at all, or a top (zmax) that the crib's stones load;
+/// - the summary reports the resistance at 2 mm and the peak, and a resistance at 2 mm between the
+///   section's sliding friction on a frictionless bed (zero) and its weight times tan 35° plus the
+///   passive resistance of the shoulder: here only that it is positive and below 5 kN (a run whose
+///   forces are off by orders of magnitude fails);
+/// - no value of any monitor is NaN or infinite.
+#[test]
+fn quick_track_bay_push_rises_to_its_peak_and_its_shares_add_up() {
+    let (r, csv) = run_bay(
+        "track-bay-push-quick.toml",
+        "tbp",
+        &[
+            "value = [0.005, 0.0, 0.0]",
+            "t_start = 0.03, t_end = 0.23",
+            "force_scale = -2.0",
+            "parts = [\"fem.zmin_contact_x\", \"fem.ymax_contact_x\", \"fem.xmin_contact_x\", \"fem.xmax_contact_x\", \"fem.zmax_contact_x\"]",
+        ],
+    );
+    let time = csv_column(&csv, "time");
+    let from = time.partition_point(|&t| t < 0.03);
+    let col = |name: &str| csv_column(&csv, name)[from..].to_vec();
+    let (u, total) = (col("fem.zmax_ux"), col("dem.fem_fx"));
+    let parts: Vec<Vec<f64>> = ["zmin", "ymax", "xmin", "xmax"]
+        .iter()
+        .map(|p| col(&format!("fem.{p}_contact_x")))
+        .collect();
+    // Bin means of the whole-width resistance -2 fx and of the sum of the parts.
+    let bin = 2e-4;
+    let nbins = (u.iter().fold(0.0f64, |a, &b| a.max(b)) / bin).floor() as usize;
+    let mut sums = vec![(0.0, 0.0, 0.0); nbins];
+    for i in 0..u.len() {
+        let k = (u[i] / bin).floor();
+        if k >= 0.0 && (k as usize) < nbins {
+            let s = &mut sums[k as usize];
+            s.0 += -2.0 * total[i];
+            s.1 += -2.0 * parts.iter().map(|p| p[i]).sum::<f64>();
+            s.2 += 1.0;
+        }
+    }
+    let force: Vec<f64> = sums.iter().map(|s| s.0 / s.2).collect();
+    let shares: Vec<f64> = sums.iter().map(|s| s.1 / s.2).collect();
+    let peak = (0..nbins)
+        .max_by(|&a, &b| force[a].total_cmp(&force[b]))
+        .expect("the push has no bins");
+    println!(
+        "push: resistance per 0.2 mm {:?} N, peak {:.1} N in bin {peak}",
+        force.iter().map(|f| f.round()).collect::<Vec<_>>(),
+        force[peak]
+    );
+    for k in 1..=peak {
+        assert!(
+            force[k] > force[k - 1],
+            "the resistance falls before its peak: {:.1} N at {:.1} mm after {:.1} N",
+            force[k],
+            (k as f64 + 0.5) * bin * 1e3,
+            force[k - 1]
+        );
+    }
+    for k in (0..nbins).filter(|&k| force[k] > 0.1 * force[peak]) {
+        assert!(
+            (shares[k] - force[k]).abs() <= 0.01 * force[k],
+            "at {:.1} mm the parts carry {:.1} N of {:.1} N",
+            (k as f64 + 0.5) * bin * 1e3,
+            shares[k],
+            force[k]
+        );
+    }
+    let summary = r.read("summary.txt");
+    let at2 = summary_value(&summary, "push.at_2.0mm.force_N");
+    let peak_n = summary_value(&summary, "push.peak.force_N");
+    assert!(at2 > 0.0 && at2 < 5e3 && peak_n >= at2, "{summary}");
+    assert!(r.out.join("lateral-resistance.png").exists());
     r.assert_clean();
 }

@@ -4,6 +4,7 @@
 
 pub mod cycles;
 pub mod plots;
+pub mod push;
 pub mod summary;
 
 use std::path::Path;
@@ -25,6 +26,9 @@ pub(crate) fn check_columns(sc: &Scenario, columns: &[String]) -> Result<(), Run
     if let Some((c, line)) = &sc.cycles {
         c.check(columns).map_err(|m| bad(*line, m))?;
     }
+    if let Some((p, line)) = &sc.push {
+        p.check(columns).map_err(|m| bad(*line, m))?;
+    }
     for (plot, line) in &sc.plots {
         let available = match (plot.data, &sc.cycles) {
             (PlotData::Monitors, _) => columns.to_vec(),
@@ -44,21 +48,28 @@ pub(crate) fn check_columns(sc: &Scenario, columns: &[String]) -> Result<(), Run
     Ok(())
 }
 
-/// Writes `cycles.csv` into the run folder `out` if the scenario has a `[cycles]` table and the
-/// run wrote `monitors.csv`; returns the report's lines for the summary. A report that cannot be
-/// written is a warning, not a failure of the run.
-pub(crate) fn write_cycle_report(sc: &Scenario, out: &Path) -> Option<Vec<String>> {
+/// Writes `cycles.csv` into the run folder `out` if the scenario has a `[cycles]` table, and
+/// evaluates its `[push]` table, if the run wrote `monitors.csv`; returns the reports' lines for
+/// the summary. A report that cannot be written is a warning, not a failure of the run.
+pub(crate) fn write_derived_reports(sc: &Scenario, out: &Path) -> Option<Vec<String>> {
     let csv = out.join(monitors::FILE);
-    let (true, Some((spec, _))) = (csv.exists(), &sc.cycles) else {
+    if !csv.exists() || (sc.cycles.is_none() && sc.push.is_none()) {
         return None;
-    };
-    match cycles::write_cycles(&csv, spec, out) {
-        Ok(rows) => Some(cycles::summary_lines(spec, &rows)),
-        Err(m) => {
-            tracing::warn!("cycle report not written: {m}");
-            None
+    }
+    let mut lines = Vec::new();
+    if let Some((spec, _)) = &sc.cycles {
+        match cycles::write_cycles(&csv, spec, out) {
+            Ok(report) => lines.extend(cycles::summary_lines(spec, &report)),
+            Err(m) => tracing::warn!("cycle report not written: {m}"),
         }
     }
+    if let Some((spec, _)) = &sc.push {
+        match push::read_curve(&csv, spec) {
+            Ok(curve) => lines.extend(push::summary_lines(spec, &curve)),
+            Err(m) => tracing::warn!("push report not computed: {m}"),
+        }
+    }
+    Some(lines)
 }
 
 /// Draws the scenario's `[[plot]]` tables into the run folder `out`, from `monitors.csv` and

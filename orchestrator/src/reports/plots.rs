@@ -83,6 +83,30 @@ pub(crate) fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Stri
     Ok((t.header, cols))
 }
 
+/// A monitors (or cycles) CSV read whole, its columns looked up by name.
+pub(crate) struct Columns<'a> {
+    path: &'a Path,
+    header: Vec<String>,
+    cols: Vec<Vec<f64>>,
+}
+
+impl<'a> Columns<'a> {
+    /// Reads `path` by [`read_csv`].
+    pub(crate) fn read(path: &'a Path) -> Result<Self, String> {
+        let (header, cols) = read_csv(path)?;
+        Ok(Columns { path, header, cols })
+    }
+
+    /// The column called `name`; the error names the file and the column.
+    pub(crate) fn get(&self, name: &str) -> Result<&[f64], String> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .map(|i| self.cols[i].as_slice())
+            .ok_or_else(|| format!("{}: no column '{name}'", self.path.display()))
+    }
+}
+
 /// Draws every spec from `csv` into `dir`; returns the files written.
 pub fn write_plots(csv: &Path, specs: &[PlotSpec], dir: &Path) -> Result<Vec<PathBuf>, String> {
     if specs.is_empty() {

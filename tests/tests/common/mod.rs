@@ -557,3 +557,16 @@ pub fn assert_impulse_balance(
     );
     received
 }
+
+/// The number after `key = ` on the first line of `summary` (a `summary.txt`) that starts with `key`;
+/// panics, showing the summary, if there is none.
+pub fn summary_value(summary: &str, key: &str) -> f64 {
+    let line = summary.lines().find(|l| l.starts_with(key));
+    let line = line.unwrap_or_else(|| panic!("no {key} in summary.txt:\n{summary}"));
+    let v = line
+        .split('=')
+        .nth(1)
+        .and_then(|v| v.split_whitespace().next());
+    v.and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("summary.txt: no number in {line}"))
+}
