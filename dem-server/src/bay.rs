@@ -7,8 +7,10 @@
 //! Deposition, with the sleeper (the FEM interface) in place, as track is built:
 //! 1. the lower bed: stones rained into the bay up to `overfill` × `depth`, settled, levelled at the depth,
 //!    and moved vertically so that its top under the sleeper is the deposition's `gap` below the base;
-//! 2. the crib and shoulder: stones rained onto the bed around the sleeper's surface (held fixed) up to
-//!    `overfill` × the sleeper's height, settled against it, levelled at the sleeper's top;
+//! 2. the crib and shoulder, in lifts: stones rained onto the bed around the sleeper's surface (held fixed)
+//!    up to `overfill` × the sleeper's height and settled against it at the deposition's masses and
+//!    friction, lift after lift until the surface reaches the sleeper's top (a loose rained heap settles to
+//!    about two thirds of its height), then the masses restored and the bay levelled at the sleeper's top;
 //! 3. the temporary walls that held the shoulder slopes while the stones settled at the deposition's low
 //!    friction are taken away, and the bay relaxes at the real masses and friction: the slopes stand free.
 //!
@@ -20,7 +22,10 @@ use serde::Deserialize;
 
 use crate::ballast::generator::{StoneSpec, random_stones};
 use crate::ballast::packing::{Accept, Heap};
-use crate::deposition::{DepositionConfig, Settled, level, place_under, relax, settle};
+use crate::deposition::{
+    Conditions, DepositionConfig, Settled, deposit_phase, level, place_under, relax, scale_masses,
+    settle, unscale,
+};
 use crate::error::{DemError, Result};
 use crate::geom::Polyhedron;
 use crate::scene::{Container, Scene};
@@ -243,6 +248,57 @@ fn bay_walls(
     (walls, n)
 }
 
+/// Lifts of crib and shoulder ballast rained and settled at most: each lift's rain fills the free space up
+/// to `overfill` × the sleeper's height, and four filled the quick bay.
+const MAX_LIFTS: usize = 5;
+
+/// Median height (m, world z) of the ballast's surface over the crib beside the sleeper and the shoulders'
+/// level tops beyond its ends: the horizontal extent is cut into square columns of side 2·`r` (m, about a
+/// stone across), each column's surface is the highest vertex of the stones whose centroid lies in it (an
+/// empty column is below any surface). Columns the sleeper covers do not count.
+fn upper_surface(scene: &Scene, sleeper: &SleeperSurface, bay: &BayConfig, r: f64) -> f64 {
+    let side = (2.0 * r).max(1e-3);
+    let x_lo = if bay.x_symmetry {
+        0.0
+    } else {
+        sleeper.lo.x - bay.shoulder_width
+    };
+    let x_hi = sleeper.hi.x + bay.shoulder_width;
+    let (nx, ny) = (
+        ((x_hi - x_lo) / side).ceil().max(1.0) as usize,
+        (bay.crib / side).ceil().max(1.0) as usize,
+    );
+    let mut tops = vec![f64::NEG_INFINITY; nx * ny];
+    for b in &scene.bodies {
+        let (i, j) = (((b.pos.x - x_lo) / side).floor(), (b.pos.y / side).floor());
+        if i < 0.0 || j < 0.0 || i >= nx as f64 || j >= ny as f64 {
+            continue;
+        }
+        let rot = b.rot();
+        let top = scene.shapes[b.shape as usize]
+            .vertices
+            .iter()
+            .map(|v| (rot * v).z + b.pos.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let cell = &mut tops[j as usize * nx + i as usize];
+        *cell = cell.max(top);
+    }
+    // Columns whose centre the sleeper covers hold no ballast above it.
+    let mut open: Vec<f64> = (0..nx * ny)
+        .filter(|&c| {
+            let (i, j) = (c % nx, c / nx);
+            let (x, y) = (x_lo + (i as f64 + 0.5) * side, (j as f64 + 0.5) * side);
+            !sleeper.covers(x, y)
+        })
+        .map(|c| tops[c])
+        .collect();
+    if open.is_empty() {
+        return f64::INFINITY;
+    }
+    open.sort_by(f64::total_cmp);
+    open[open.len() / 2]
+}
+
 /// Whether every vertex of `shape` at `pos` turned by `rot` is at least `clearance` (m) inside every wall.
 fn inside_walls(
     walls: &[Wall],
@@ -359,9 +415,22 @@ impl Bay<'_> {
         } else {
             sleeper.lo.x - bay.shoulder_width - run
         };
+        // The formation goes on beyond the slopes' toes, and a stone that rolls off a slope's foot is still in
+        // the model: sliding, it stops within the slope's height H over its friction with the formation,
+        // H / tan φ (its potential energy m·g·H against friction m·g·tan φ per metre). The "outside"
+        // monitor counts the stones beyond that apron (or through a symmetry wall or the formation).
+        let phi = scene.materials[floor as usize]
+            .friction_angle
+            .min(scene.materials[material as usize].friction_angle);
+        let apron = if phi.tan() > 1e-3 {
+            (sleeper.hi.z - formation) / phi.tan()
+        } else {
+            f64::INFINITY
+        };
+        let x_out = if bay.x_symmetry { x_lo } else { x_lo - apron };
         scene.container = Some(Container {
-            lo: Vector3::new(x_lo, 0.0, formation),
-            hi: Vector3::new(x_hi, bay.crib, sleeper.hi.z + bay.overfill * height),
+            lo: Vector3::new(x_out, 0.0, formation),
+            hi: Vector3::new(x_hi + apron, bay.crib, sleeper.hi.z + bay.overfill * height),
             open_top: true,
         });
         let r_max = spec.grading.points.last().map_or(0.1, |p| p.0);
@@ -412,37 +481,76 @@ impl Bay<'_> {
             );
         }
 
-        // 2. The crib and the shoulders, around the sleeper held fixed.
+        // 2. The crib and the shoulders, around the sleeper held fixed, in lifts: a rained heap is loose (solid
+        // fraction about 0.4) and settles to well below the height it was rained to, so each lift is rained onto
+        // the settled one until the surface of the crib and of the shoulders' tops reaches the sleeper's top
+        // (one lift left the quick bay's crib filled to 0.08 m of the sleeper's 0.20 m). The lifts settle at
+        // the deposition's masses and friction, within the slopes' walls, and the masses are restored once at
+        // the end: dense, as tamped and consolidated (settled at the real friction instead, the shoulders
+        // stayed loose and slumped to about 1 : 2.5 once their walls were gone).
         scene.set_fem_surface(nodes, triangles)?;
-        let mut heap = Heap::new(box_lo, box_hi, r_max, CLEARANCE);
-        for b in &scene.bodies {
-            heap.add_fixed(scene.shapes[b.shape as usize].clone(), b.pos, b.rot());
-        }
-        for k in 0..scene.fem.triangles.len() {
-            let (prism, at) = Polyhedron::from_vertices(&scene.fem.prism_vertices(k))?;
-            heap.add_fixed(
-                prism,
-                at.centroid,
-                at.rotation.to_rotation_matrix().into_inner(),
-            );
-        }
         let upper_top = sleeper.hi.z + (bay.overfill - 1.0) * height;
         let slope_walls = scene.walls[slopes.clone()].to_vec();
-        let stones = fill(
-            &mut heap,
-            &mut rng,
-            spec,
-            &|shape, rot, pos| {
-                pos.z <= upper_top
-                    && !sleeper.covers(pos.x, pos.y)
-                    && inside_walls(&slope_walls, shape, rot, pos)
-            },
-            "crib and shoulder",
-        )?;
-        for (shape, p) in stones {
-            scene.add_body(shape, p, material);
+        let conditions = Conditions::set(scene, &settling);
+        let mut lifts = 0;
+        // Stones from this index on are at their real masses (the lower bed too, before the first lift): the
+        // step is the lightest stone's.
+        let mut real_from = 0;
+        loop {
+            let mut heap = Heap::new(box_lo, box_hi, r_max, CLEARANCE);
+            for b in &scene.bodies {
+                heap.add_fixed(scene.shapes[b.shape as usize].clone(), b.pos, b.rot());
+            }
+            for k in 0..scene.fem.triangles.len() {
+                let (prism, at) = Polyhedron::from_vertices(&scene.fem.prism_vertices(k))?;
+                heap.add_fixed(
+                    prism,
+                    at.centroid,
+                    at.rotation.to_rotation_matrix().into_inner(),
+                );
+            }
+            let stones = fill(
+                &mut heap,
+                &mut rng,
+                spec,
+                &|shape, rot, pos| {
+                    pos.z <= upper_top
+                        && !sleeper.covers(pos.x, pos.y)
+                        && inside_walls(&slope_walls, shape, rot, pos)
+                },
+                "crib and shoulder",
+            )?;
+            let added = stones.len();
+            for (shape, p) in stones {
+                scene.add_body(shape, p, material);
+            }
+            scale_masses(scene, real_from, settling.density_scale);
+            real_from = scene.bodies.len();
+            steps += deposit_phase(scene, &settling, "depositing a crib and shoulder lift")?;
+            lifts += 1;
+            let surface = upper_surface(scene, &sleeper, bay, r_mean);
+            tracing::info!(
+                lift = lifts,
+                stones = added,
+                surface,
+                top = sleeper.hi.z,
+                "crib and shoulder lift settled"
+            );
+            if surface >= sleeper.hi.z {
+                break;
+            }
+            if lifts == MAX_LIFTS || added == 0 {
+                tracing::warn!(
+                    lifts,
+                    surface,
+                    top = sleeper.hi.z,
+                    "the crib and shoulders stay below the sleeper's top: raise [dem.bay] overfill"
+                );
+                break;
+            }
         }
-        steps += settle(scene, &settling)?.steps;
+        steps += unscale(scene, &settling)?;
+        conditions.restore(scene);
         level(scene, sleeper.hi.z);
 
         // 3. The slopes stand free; the bay relaxes at the real masses and friction.
@@ -457,10 +565,14 @@ impl Bay<'_> {
         };
         scene.time = 0.0;
         scene.step_count = 0;
+        // The surface once the slopes stand free: what the crib and the shoulders' tops were filled to.
+        let surface = upper_surface(scene, &sleeper, bay, r_mean);
         tracing::info!(
             lower,
             upper,
             formation,
+            surface,
+            top = sleeper.hi.z,
             max_speed = settled.max_speed,
             "ballast bay deposited"
         );

@@ -12,7 +12,7 @@ use crate::scene::Scene;
 /// Format of a cached bed file; part of the cache key. The key holds the configuration, not the code: bump this
 /// whenever the scene's serialisation, the stone generator, the packing or the settling changes what a given
 /// configuration deposits, or stale beds would be reused.
-const BED_VERSION: u32 = 4;
+const BED_VERSION: u32 = 5;
 
 /// `[dem.deposition]`: settle the stones before the run (and cache the result).
 #[derive(Debug, Clone, Deserialize)]
@@ -158,54 +158,67 @@ pub struct Settled {
 /// on) or the phase's duration is over; then resets the clock to t = 0 (the settled bed is the coupled run's
 /// initial state) and restores the scene's own damping.
 pub fn settle(scene: &mut Scene, cfg: &DepositionConfig) -> Result<Settled> {
-    let own_damping = scene.damping;
-    scene.damping = cfg.damping;
-    let scaled = cfg.density_scale != 1.0;
-    if scaled {
-        scale_masses(scene, cfg.density_scale);
-    }
-    let own_materials = scene.materials.clone();
-    if let Some(phi) = cfg.friction_angle {
-        let mut m = own_materials.clone();
-        m.iter_mut()
-            .for_each(|m| m.friction_angle = m.friction_angle.min(phi));
-        // Same count and order as the scene's own: cannot fail.
-        let _ = scene.set_materials(m);
-    }
-    let mut steps = run_phase(
-        scene,
-        cfg,
-        cfg.dt,
-        cfg.duration,
-        "depositing the ballast bed",
-    )?;
-    if scaled {
-        steps += unscale(scene, cfg)?;
-    }
-    let _ = scene.set_materials(own_materials);
+    let conditions = Conditions::set(scene, cfg);
+    scale_masses(scene, 0, cfg.density_scale);
+    let mut steps = deposit_phase(scene, cfg, "depositing the ballast bed")?;
+    steps += unscale(scene, cfg)?;
+    conditions.restore(scene);
     if let Some(z) = cfg.keep_below {
         level(scene, z);
     }
-    let changed = scaled || cfg.friction_angle.is_some() || cfg.keep_below.is_some();
+    let changed =
+        cfg.density_scale != 1.0 || cfg.friction_angle.is_some() || cfg.keep_below.is_some();
     if changed && cfg.relax_duration > 0.0 {
-        steps += run_phase(
-            scene,
-            cfg,
-            None,
-            cfg.relax_duration,
-            "relaxing the ballast bed",
-        )?;
+        steps += relax(scene, cfg, "relaxing the ballast bed")?;
     }
     let time = scene.time;
     scene.time = 0.0;
     scene.step_count = 0;
-    scene.damping = own_damping;
     Ok(Settled {
         steps,
         time,
         max_speed: max_speed(scene),
         cached: false,
     })
+}
+
+/// The deposition's damping and (when it has one) its friction angle, set on a scene for as long as it
+/// settles; [`Conditions::restore`] gives the scene back its own.
+pub struct Conditions {
+    damping: f64,
+    materials: Option<Vec<crate::contact::material::Material>>,
+}
+
+impl Conditions {
+    /// Sets `cfg`'s damping and caps every material's friction angle at `cfg.friction_angle`.
+    pub fn set(scene: &mut Scene, cfg: &DepositionConfig) -> Conditions {
+        let damping = scene.damping;
+        scene.damping = cfg.damping;
+        let materials = cfg.friction_angle.map(|phi| {
+            let own = scene.materials.clone();
+            let mut m = own.clone();
+            m.iter_mut()
+                .for_each(|m| m.friction_angle = m.friction_angle.min(phi));
+            // Same count and order as the scene's own: cannot fail.
+            let _ = scene.set_materials(m);
+            own
+        });
+        Conditions { damping, materials }
+    }
+
+    /// Gives `scene` back the damping and materials it had before [`Conditions::set`].
+    pub fn restore(self, scene: &mut Scene) {
+        scene.damping = self.damping;
+        if let Some(m) = self.materials {
+            let _ = scene.set_materials(m);
+        }
+    }
+}
+
+/// One deposition phase: steps `scene` for at most `cfg.duration` (s) at `cfg.dt` or the critical step,
+/// ending early at rest; returns the steps taken.
+pub fn deposit_phase(scene: &mut Scene, cfg: &DepositionConfig, what: &str) -> Result<u64> {
+    run_phase(scene, cfg, cfg.dt, cfg.duration, what)
 }
 
 /// Removes the stones whose centroid lies higher than z (m, world): a level top.
@@ -234,29 +247,46 @@ pub fn relax(scene: &mut Scene, cfg: &DepositionConfig, what: &str) -> Result<u6
 /// that Cundall damping takes out most of a stage's released energy within it.
 const UNSCALE_STEPS: f64 = 200.0;
 
-/// Brings the masses of a bed settled at `cfg.density_scale` back to the real ones in halvings, each followed
-/// by [`UNSCALE_STEPS`] damped steps at the new critical step; returns the steps taken. Its contacts were
-/// pressed `density_scale` times harder: released at once, their stored energy throws the stones (1.6 m/s
-/// at a scale of 50), released in halvings it is damped out on the way.
-fn unscale(scene: &mut Scene, cfg: &DepositionConfig) -> Result<u64> {
+/// Brings the masses of a bed settled at `cfg.density_scale` back to the real ones in halvings; returns the
+/// steps taken. Its contacts were pressed `density_scale` times harder, and the energy they store is released
+/// as the weight falls: released at once it throws the stones (1.6 m/s at a scale of 50). Each halving is a
+/// ramp of the masses over [`UNSCALE_STEPS`] steps, so that the bed unloads gradually rather than as a
+/// step load, then as many damped steps at the lighter masses, ending early at rest; the step is the
+/// critical one of the lighter bed.
+pub fn unscale(scene: &mut Scene, cfg: &DepositionConfig) -> Result<u64> {
     let mut s = cfg.density_scale;
     let mut steps = 0;
     while s > 1.0 {
         let next = (s / 2.0).max(1.0);
-        scale_masses(scene, next / s);
-        s = next;
-        let dt = scene.critical_dt();
+        // Every stone's mass and inertia scale alike, so the critical step scales as their square root.
+        let dt = scene.critical_dt() * (next / s).sqrt();
         if dt.is_finite() {
+            let ramp = UNSCALE_STEPS as u64;
+            let per_step = (next / s).powf(1.0 / ramp as f64);
+            for _ in 0..ramp {
+                scale_masses(scene, 0, per_step);
+                scene.step(dt);
+            }
+            steps += ramp;
+            // The ramp's product is next / s up to round-off; the masses are set exactly.
+            let rest = next / (s * per_step.powi(ramp as i32));
+            scale_masses(scene, 0, rest);
             steps += run_phase(scene, cfg, None, UNSCALE_STEPS * dt, "restoring the masses")?;
+        } else {
+            scale_masses(scene, 0, next / s);
         }
+        s = next;
     }
     Ok(steps)
 }
 
-/// Multiplies every free stone's mass and inertia by `s`, keeping its velocities (and so scaling its angular
-/// momentum).
-fn scale_masses(scene: &mut Scene, s: f64) {
-    for b in &mut scene.bodies {
+/// Multiplies the mass and inertia of every free stone from index `first` on by `s`, keeping its velocities
+/// (and so scaling its angular momentum).
+pub fn scale_masses(scene: &mut Scene, first: usize, s: f64) {
+    if s == 1.0 {
+        return;
+    }
+    for b in scene.bodies.iter_mut().skip(first) {
         b.mass *= s;
         b.inertia *= s;
         b.angmom *= s;
@@ -294,10 +324,19 @@ fn run_phase(
         }
         if steps % report_every == 0 {
             let kinetic: f64 = scene.bodies.iter().map(|b| b.kinetic_energy()).sum();
+            let fastest = scene
+                .bodies
+                .iter()
+                .max_by(|a, b| a.vel.norm_squared().total_cmp(&b.vel.norm_squared()));
+            // Where the fastest stone is tells a bed still flowing (many) from one stone rolling off a slope.
+            let (max_speed, at) = fastest.map_or((0.0, [0.0; 3]), |b| {
+                (b.vel.norm(), [b.pos.x, b.pos.y, b.pos.z])
+            });
             tracing::info!(
                 time = steps as f64 * dt,
                 of = duration,
-                max_speed = max_speed(scene),
+                max_speed,
+                fastest_at = ?at,
                 kinetic,
                 "{what}"
             );

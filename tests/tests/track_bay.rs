@@ -17,13 +17,17 @@ const G: f64 = 9.81;
 /// concrete at 2400 kg/m^3 (the test checks that the scenario still says so).
 const WEIGHT: f64 = 0.3 * 0.15 * 0.2 * 2400.0 * G;
 
+/// The FEM's mass damping C = ALPHA·M (1/s; the test checks that the scenario still says so).
+const ALPHA: f64 = 150.0;
+
 /// The two scenarios share one bay (the same cache key): the second test waits for the first, so
 /// that the bay is deposited once and taken from the cache after.
 static ONE_BAY_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// Runs the shipped scenario `file` (after checking that it still says each of `facts`, which the test's
 /// bounds rest on), one bay at a time, and checks the run's common ground: exit 0, every monitor finite,
-/// (b) no stone out of the bay at any step. Returns the run and its monitors.
+/// (b) no stone out of the bay at any step, (e) a freshly deposited bay filled to the sleeper's top.
+/// Returns the run and its monitors.
 fn run_bay(file: &str, tag: &str, facts: &[&str]) -> (Run, CsvTable) {
     let text = shipped_scenario(file);
     for fact in facts {
@@ -42,7 +46,36 @@ fn run_bay(file: &str, tag: &str, facts: &[&str]) -> (Run, CsvTable) {
         "{} stones left the bay",
         outside.iter().fold(0.0f64, |a, &b| a.max(b))
     );
+    let log = r.read("logs/dem.log");
+    if let Some(line) = log.lines().find(|l| l.contains("ballast bay deposited")) {
+        assert_bay_filled(line);
+    }
     (r, csv)
+}
+
+/// (e) On the run that deposits the bay (the other takes it from the cache): the crib and the shoulders'
+/// tops are filled to the sleeper's top. The DEM logs the bay's surface once its slopes stand free: the
+/// median over columns about a stone wide of the highest stone vertex. Levelled at the top (no stone
+/// centroid above it), a full column's highest vertex lies within about half a stone of it, so the bound
+/// is half the largest sieve size (63 mm) below the top; the single-lift deposition this replaced filled
+/// the crib to 0.08 m of the section's 0.20 m and fails it.
+fn assert_bay_filled(line: &str) {
+    let field = |key: &str| -> f64 {
+        let at = line
+            .find(&format!(" {key}="))
+            .unwrap_or_else(|| panic!("no {key} in: {line}"));
+        let rest = &line[at + key.len() + 2..];
+        let end = rest.find(' ').unwrap_or(rest.len());
+        rest[..end]
+            .parse()
+            .unwrap_or_else(|e| panic!("{key} in {line}: {e}"))
+    };
+    let (surface, top) = (field("surface"), field("top"));
+    println!("bay: surface {surface:.3} m, sleeper top {top:.3} m");
+    assert!(
+        surface > top - 0.0315 && surface < top + 0.0315,
+        "the bay is not filled to the sleeper's top: surface {surface:.3} m, top {top:.3} m"
+    );
 }
 
 /// On one run of the quick bay:
@@ -53,10 +86,10 @@ fn run_bay(file: &str, tag: &str, facts: &[&str]) -> (Run, CsvTable) {
 ///   K0 ≈ 0.4 and γ ≈ 16 kN/m³ (2700 kg/m³ at a solid fraction of 0.6) over the 0.2 m height, gives
 ///   ≈ 40 N on the 0.3 m × 0.2 m side and ≈ 20 N on a 0.15 m × 0.2 m end: the bounds are a quarter of
 ///   those, so that only a part that the stones do not touch fails;
-/// - (a) in the hold, once the sleeper has stopped moving (its kinetic energy below 1e-4 J, so that
-///   the mass damping takes a negligible share), the ballast's total reaction on the sleeper balances
-///   the preload plus the section's weight within 5 % (the bound); the crib's friction on the
-///   side is part of that reaction;
+/// - (a) in the hold, with the sleeper still enough that its mass damping and inertia take less than
+///   1 % of the balance (from its fastest speed in the window), the ballast's total reaction on the
+///   sleeper balances the preload plus the section's weight within 5 % (the bound); the crib's
+///   friction on the side is part of that reaction;
 /// - no value of any monitor is NaN or infinite.
 #[test]
 fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
@@ -69,6 +102,7 @@ fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
             "traction = [0.0, 0.0, -55555.56]",
             "t_end = 0.05",
             "duration = 0.1 ",
+            "damping = 150.0 ",
             "contact_force = [\"ymax\", \"xmin\", \"xmax\"]",
         ],
     );
@@ -96,15 +130,29 @@ fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
         left > 5.0 && right < -5.0,
         "the shoulders do not press on the ends: {left} / {right} N"
     );
-    let kinetic = csv_column(&csv, "fem.kinetic");
-    let last = kinetic.last().copied().unwrap_or(f64::NAN);
-    assert!(
-        last < 1e-4,
-        "the sleeper still moves at the end: {last:e} J"
-    );
     let reaction = mean("dem.fem_fz");
     let load: Vec<f64> = csv_column(&csv, "fem.load_z").iter().map(|l| -l).collect();
     let expected = window_mean(&time, &load, a, b) + WEIGHT;
+    // The sleeper is held still enough that the forces the balance leaves out stay small: the mass
+    // damping alpha·M·v and the window's mean inertia, at most M·v/(b − a), from its fastest speed v in
+    // the window (its kinetic energy is M·v²/2) must stay below 1 % of load + weight, a fifth of the
+    // balance's 5 %.
+    let mass = WEIGHT / G;
+    let kinetic = csv_column(&csv, "fem.kinetic");
+    let k_max = time
+        .iter()
+        .zip(&kinetic)
+        .filter(|(t, _)| (a..=b).contains(*t))
+        .fold(0.0f64, |m, (_, &k)| m.max(k));
+    let v_max = (2.0 * k_max / mass).sqrt();
+    let left_out = mass * v_max * (ALPHA + 1.0 / (b - a));
+    println!(
+        "hold: fastest sleeper speed {v_max:.2e} m/s, damping + inertia up to {left_out:.1} N"
+    );
+    assert!(
+        left_out < 0.01 * expected,
+        "the sleeper still moves in the hold: {v_max:e} m/s, {left_out:.1} N left out of the balance"
+    );
     println!("hold: reaction {reaction:.1} N, load + weight {expected:.1} N");
     assert!(
         ((reaction - expected) / expected).abs() < 0.05,
@@ -121,9 +169,11 @@ fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
 ///   0.2 mm bin (about 470 samples) the mean's own scatter is ~0.2 N against rises of 5-30 N in this
 ///   bed, so a dip is a softening of the bed, not noise;
 /// - (c) in every bin where the resistance exceeds a tenth of its peak, the base's (zmin), the crib's
-///   (ymax) and the shoulders' (xmin, xmax) shares add up to the whole within 1 % (the bound):
-///   the shares are the FEM's split of the same nodal forces the DEM sums, so a miss is a part of the
-///   surface counted twice or not at all, or a top (zmax) that the crib's stones load;
+///   and the shoulders' (xmin, xmax) shares add up to the whole within 1 % (the bound): the
+///   shares are the FEM's split of the same nodal forces the DEM sums, so a miss is a part of the
+///   surface counted twice or not at all. The crib's share is its force on the side (ymax) and on the
+///   top (zmax): filled to the sleeper's top, the crib's uppermost stones lie over the top's edges
+///   (1-3 % of the resistance measured), and no other stone reaches the top;
 /// - the summary reports the resistance at 2 mm and the peak, and a resistance at 2 mm between the
 ///   section's sliding friction on a frictionless bed (zero) and its weight times tan 35° plus the
 ///   passive resistance of the shoulder: here only that it is positive and below 5 kN (a run whose
@@ -145,7 +195,7 @@ fn quick_track_bay_push_rises_to_its_peak_and_its_shares_add_up() {
     let from = time.partition_point(|&t| t < 0.03);
     let col = |name: &str| csv_column(&csv, name)[from..].to_vec();
     let (u, total) = (col("fem.zmax_ux"), col("dem.fem_fx"));
-    let parts: Vec<Vec<f64>> = ["zmin", "ymax", "xmin", "xmax"]
+    let parts: Vec<Vec<f64>> = ["zmin", "ymax", "zmax", "xmin", "xmax"]
         .iter()
         .map(|p| col(&format!("fem.{p}_contact_x")))
         .collect();
