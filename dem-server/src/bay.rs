@@ -491,6 +491,16 @@ impl Bay<'_> {
         scene.set_fem_surface(nodes, triangles)?;
         let upper_top = sleeper.hi.z + (bay.overfill - 1.0) * height;
         let slope_walls = scene.walls[slopes.clone()].to_vec();
+        // The sleeper's prisms, obstacles to every lift's rain: built once.
+        let mut prisms = Vec::with_capacity(scene.fem.triangles.len());
+        for k in 0..scene.fem.triangles.len() {
+            let (prism, at) = Polyhedron::from_vertices(&scene.fem.prism_vertices(k))?;
+            prisms.push((
+                prism,
+                at.centroid,
+                at.rotation.to_rotation_matrix().into_inner(),
+            ));
+        }
         let conditions = Conditions::set(scene, &settling);
         let mut lifts = 0;
         // Stones from this index on are at their real masses (the lower bed too, before the first lift): the
@@ -501,13 +511,8 @@ impl Bay<'_> {
             for b in &scene.bodies {
                 heap.add_fixed(scene.shapes[b.shape as usize].clone(), b.pos, b.rot());
             }
-            for k in 0..scene.fem.triangles.len() {
-                let (prism, at) = Polyhedron::from_vertices(&scene.fem.prism_vertices(k))?;
-                heap.add_fixed(
-                    prism,
-                    at.centroid,
-                    at.rotation.to_rotation_matrix().into_inner(),
-                );
+            for (prism, centroid, rot) in &prisms {
+                heap.add_fixed(prism.clone(), *centroid, *rot);
             }
             let stones = fill(
                 &mut heap,
