@@ -28,9 +28,15 @@ pub struct FemConfig {
     /// Geometrically nonlinear mode (total Lagrangian, St. Venant–Kirchhoff); default false.
     #[serde(default)]
     pub nonlinear: bool,
-    /// Mass-proportional damping coefficient alpha of `C = alpha M` (1/s); default 0.
+    /// Mass-proportional damping coefficient alpha of `C = alpha M + beta K` (1/s); default 0.
     #[serde(default)]
     pub damping: f64,
+    /// Stiffness-proportional damping coefficient beta of `C = alpha M + beta K` (s); default 0. A
+    /// mode of angular frequency omega gets the damping ratio beta·omega/2: it damps the mesh's
+    /// high modes and leaves the structure's low ones alone. The stable step shrinks to
+    /// (2/omega_max)·(√(1 + ζ²) − ζ), ζ = beta·omega_max/2.
+    #[serde(default)]
+    pub stiffness_damping: f64,
     /// Gravity acceleration (m/s^2, global frame); default [0, 0, 0].
     #[serde(default)]
     pub gravity: [f64; 3],
@@ -74,6 +80,12 @@ impl FemConfig {
             return Err(FemError::Config(format!(
                 "fem.damping must be >= 0 1/s, got {}",
                 self.damping
+            )));
+        }
+        if !(self.stiffness_damping >= 0.0 && self.stiffness_damping.is_finite()) {
+            return Err(FemError::Config(format!(
+                "fem.stiffness_damping must be >= 0 s, got {}",
+                self.stiffness_damping
             )));
         }
         if !(self.safety > 0.0 && self.safety <= 1.0) {

@@ -192,38 +192,34 @@ fn stable_at_critical_step_divergent_above() {
     ];
     for m in meshes {
         let text = format!("[fem]\n{m}\n{CONCRETE}\n");
-        let mut model = common::model(&text);
-        let dt = model.critical_dt();
-        let g_ok = growth(&mut model, dt, 3000);
-        let mut model = common::model(&text);
-        let g_bad = growth(&mut model, 1.3 * dt, 3000);
-        eprintln!("stability {m}: growth at dt_crit {g_ok:.3}, at 1.3 dt_crit {g_bad:e}");
-        assert!(g_ok < 10.0, "unstable at the critical step: growth {g_ok}");
-        assert!(g_bad >= 1e6, "not divergent at 1.3x: growth {g_bad:e}");
+        assert_stable_at_critical_divergent_above(m, || common::model(&text));
     }
     let msh = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/box_v41.msh");
     let text = format!("[fem]\nmesh = {{ kind = \"gmsh\", path = \"{msh}\" }}\n{CONCRETE}\n");
-    let mut model = common::model(&text);
-    let dt = model.critical_dt();
-    let g_ok = growth(&mut model, dt, 3000);
-    let mut model = common::model(&text);
-    let g_bad = growth(&mut model, 1.3 * dt, 3000);
-    eprintln!(
-        "stability unstructured Gmsh mesh: growth at dt_crit {g_ok:.3}, at 1.3 dt_crit {g_bad:e}"
-    );
-    assert!(g_ok < 10.0, "unstable at the critical step: growth {g_ok}");
-    assert!(g_bad >= 1e6, "not divergent at 1.3x: growth {g_bad:e}");
+    assert_stable_at_critical_divergent_above("unstructured Gmsh mesh", || common::model(&text));
     let text = format!("[fem]\nmesh = {{ kind = \"sleeper\", size = 1.0 }}\n{CONCRETE}\n");
-    let mut model = common::model_on(common::patch_mesh(), &text);
+    assert_stable_at_critical_divergent_above("distorted hex-split mesh", || {
+        common::model_on(common::patch_mesh(), &text)
+    });
+}
+
+/// The criterion of `stable_at_critical_step_divergent_above` on a fresh model from `make` for each
+/// run: after 3000 steps from random data, below 10x the initial amplitude at the reported critical
+/// step, at least 1e6 times it at 1.3 times that step.
+fn assert_stable_at_critical_divergent_above(label: &str, make: impl Fn() -> fem::Model) {
+    let mut model = make();
     let dt = model.critical_dt();
     let g_ok = growth(&mut model, dt, 3000);
-    let mut model = common::model_on(common::patch_mesh(), &text);
-    let g_bad = growth(&mut model, 1.3 * dt, 3000);
-    eprintln!(
-        "stability distorted hex-split mesh: growth at dt_crit {g_ok:.3}, at 1.3 dt_crit {g_bad:e}"
+    let g_bad = growth(&mut make(), 1.3 * dt, 3000);
+    eprintln!("stability {label}: growth at dt_crit {g_ok:.3}, at 1.3 dt_crit {g_bad:e}");
+    assert!(
+        g_ok < 10.0,
+        "{label}: unstable at the critical step: growth {g_ok}"
     );
-    assert!(g_ok < 10.0, "unstable at the critical step: growth {g_ok}");
-    assert!(g_bad >= 1e6, "not divergent at 1.3x: growth {g_bad:e}");
+    assert!(
+        g_bad >= 1e6,
+        "{label}: not divergent at 1.3x: growth {g_bad:e}"
+    );
 }
 
 /// Checks: the power-iteration stability limit 2/omega_max on a free 8^3 Kuhn-tet cube equals the
@@ -239,4 +235,98 @@ fn stability_limit_matches_reference_ratio() {
         model.stability_limit_raw() / (model.min_height() / model.material().p_wave_speed());
     eprintln!("stability limit / (h_min / c_p) = {ratio:.4}");
     assert!((ratio - 0.948).abs() < 0.015, "ratio {ratio}");
+}
+
+/// A 1 m bar (4 × 4 cm, fixed axially at x = 0, laterally free) started from the axial shape of its
+/// first mode, u_x = 1e-6·sin(πx/2L), with stiffness-proportional damping `beta` (s); returns the
+/// model and the free end's mean u_x at every step of `steps` at the critical step.
+fn damped_bar(beta: f64, steps: usize) -> (fem::Model, Vec<f64>) {
+    let mut model = common::model(&format!(
+        r#"
+[fem]
+mesh = {{ kind = "box", min = [0.0, 0.0, 0.0], max = [1.0, 0.04, 0.04], divisions = [50, 2, 2] }}
+{CONCRETE}
+stiffness_damping = {beta:e}
+[[fem.fixed]]
+set = "xmin"
+components = "x"
+"#
+    ));
+    let u0: Vec<[f64; 3]> = model
+        .mesh()
+        .nodes
+        .iter()
+        .map(|p| [1e-6 * (0.5 * std::f64::consts::PI * p[0]).sin(), 0.0, 0.0])
+        .collect();
+    let v0 = vec![[0.0; 3]; u0.len()];
+    model.set_state(&u0, &v0).expect("state");
+    let tip: Vec<usize> = (0..model.mesh().n_nodes())
+        .filter(|&i| (model.mesh().nodes[i][0] - 1.0).abs() < 1e-9)
+        .collect();
+    let dt = model.critical_dt();
+    let mut out = Vec::with_capacity(steps);
+    for _ in 0..steps {
+        model.step(dt);
+        let u = model.displacements();
+        out.push(tip.iter().map(|&i| u[i][0]).sum::<f64>() / tip.len() as f64);
+    }
+    (model, out)
+}
+
+/// Checks: C = beta·K damps a mode of angular frequency omega at the ratio ζ = beta·omega/2. The
+/// bar's first axial mode (about 1 kHz; ζ ≈ 0.6 %) is measured from the free end's history: its
+/// period from the times of successive maxima, its damping from their logarithmic decrement
+/// δ = ln(A_k / A_k+1) = 2πζ/√(1 − ζ²), over ten periods from the 4th maximum (a decrement of about
+/// 0.38). Tolerance 2 %: the initial shape differs from the discrete first mode by O((πh/2L)²) ≈ 1e-3
+/// of its amplitude (plus the lateral Poisson contraction it leaves out, smaller still), which moves
+/// the ten-period decrement by about 0.5 %; central differences change a mode's damping by
+/// O((ω·dt)²) with ω·dt ≈ 0.015; the maxima are located within one step of a period of about 440
+/// steps (an amplitude error below 1e-4).
+#[test]
+fn stiffness_damping_damps_each_mode_at_beta_omega_over_two() {
+    let beta = 2e-6;
+    let (model, u) = damped_bar(beta, 9000);
+    let dt = model.critical_dt();
+    let peaks: Vec<(usize, f64)> = (1..u.len() - 1)
+        .filter(|&k| u[k] > u[k - 1] && u[k] >= u[k + 1] && u[k] > 0.0)
+        .map(|k| (k, u[k]))
+        .collect();
+    assert!(peaks.len() >= 14, "{} maxima", peaks.len());
+    let (first, last) = (peaks[3], peaks[13]);
+    let period = (last.0 - first.0) as f64 * dt / 10.0;
+    let omega = 2.0 * std::f64::consts::PI / period;
+    let delta = (first.1 / last.1).ln() / 10.0;
+    let zeta = delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt();
+    let expected = 0.5 * beta * omega;
+    eprintln!(
+        "damped bar: f1 = {:.1} Hz, ζ = {zeta:.5} measured, beta·ω/2 = {expected:.5}",
+        omega / (2.0 * std::f64::consts::PI)
+    );
+    assert!(
+        (zeta / expected - 1.0).abs() < 0.02,
+        "ζ {zeta} against beta·ω/2 = {expected}"
+    );
+}
+
+/// Checks: with stiffness-proportional damping the reported critical step is still stable and 1.3
+/// times it diverges (the criterion of `stable_at_critical_step_divergent_above`). beta is chosen
+/// so that the highest mode is critically damped (ζ = 1): the stable step is then √2 − 1 = 0.41 of
+/// the undamped one, so the test also shows the shorter step is needed: 1.3 × 0.41 = 0.54 of the
+/// undamped step diverges.
+#[test]
+fn stiffness_damping_shortens_the_stable_step_as_predicted() {
+    let box_mesh = r#"mesh = { kind = "box", min = [0.0, 0.0, 0.0], max = [0.3, 0.2, 0.1], divisions = [6, 5, 3] }"#;
+    let undamped = common::model(&format!("[fem]\n{box_mesh}\n{CONCRETE}\nsafety = 1.0\n"));
+    let limit = undamped.critical_dt();
+    // ζ_max = beta·omega_max/2 = beta / limit = 1.
+    let text =
+        format!("[fem]\n{box_mesh}\n{CONCRETE}\nsafety = 1.0\nstiffness_damping = {limit:e}\n");
+    let dt = common::model(&text).critical_dt();
+    assert!(
+        (dt / limit - (2f64.sqrt() - 1.0)).abs() < 1e-12,
+        "damped step {dt:e} against {limit:e}"
+    );
+    assert_stable_at_critical_divergent_above("stiffness damping ζ_max = 1", || {
+        common::model(&text)
+    });
 }

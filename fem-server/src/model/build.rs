@@ -5,6 +5,7 @@ use std::path::Path;
 
 use super::Model;
 use super::loads::{self, NodalLoads};
+use super::stability::damped_limit;
 use crate::assemble::{Assembler, Kinematics};
 use crate::config::{FemConfig, MeshConfig};
 use crate::element::{Elements, Lame};
@@ -137,6 +138,8 @@ impl Model {
                 Kinematics::Linear
             },
             damping: cfg.damping,
+            beta: cfg.stiffness_damping,
+            u_damped: Vec::new(),
             safety: cfg.safety,
             mass,
             inv_m,
@@ -150,7 +153,7 @@ impl Model {
             assembler,
         };
         model.impose_prescribed_initial();
-        model.dt_stable = model.stability_limit();
+        model.dt_stable = damped_limit(model.stability_limit(), model.beta);
         tracing::info!(
             nodes = model.mesh.n_nodes(),
             tets = model.mesh.n_tets(),

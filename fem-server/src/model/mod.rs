@@ -50,6 +50,10 @@ pub struct Model {
     lame: Lame,
     kin: Kinematics,
     damping: f64,
+    /// Stiffness-proportional damping beta (s): the internal force is taken at u + beta·v.
+    beta: f64,
+    /// Scratch for u + beta·v (empty when beta = 0).
+    u_damped: Vec<[f64; 3]>,
     safety: f64,
     /// Lumped nodal mass (kg).
     mass: Vec<f64>,
@@ -158,8 +162,21 @@ impl Model {
         let mut f_ext = std::mem::take(&mut self.f_ext);
         self.external_force(t, &mut f_ext);
         self.f_ext = f_ext;
+        let u = if self.beta > 0.0 {
+            // C v = beta K v on the half-step velocity v_{n-1/2} (explicit, hence the shorter stable
+            // step of `damped_limit`): the internal force of u_n + beta·v_{n-1/2}.
+            let beta = self.beta;
+            self.u_damped.resize(self.u.len(), [0.0; 3]);
+            self.u_damped
+                .iter_mut()
+                .zip(self.u.iter().zip(&self.v))
+                .for_each(|(d, (u, v))| *d = [0, 1, 2].map(|c| u[c] + beta * v[c]));
+            &self.u_damped
+        } else {
+            &self.u
+        };
         self.assembler
-            .internal_force(&self.el, &self.u, self.lame, self.kin, &mut self.f_int);
+            .internal_force(&self.el, u, self.lame, self.kin, &mut self.f_int);
         let h = 0.5 * (self.dt_prev + dt);
         let a = 0.5 * self.damping * h;
         let (c1, c2) = ((1.0 - a) / (1.0 + a), h / (1.0 + a));

@@ -114,3 +114,12 @@ impl Model {
         2.0 / lam.sqrt()
     }
 }
+
+/// The stable step (s) of central differences with stiffness-proportional damping beta (s) taken on
+/// the half-step velocity, from the undamped one `undamped` = 2/omega_max:
+/// (2/omega_max)·(√(1 + ζ²) − ζ) with ζ = beta·omega_max/2, the damping ratio of the highest mode
+/// (Belytschko, Liu & Moran, Nonlinear Finite Elements, §6.2).
+pub(super) fn damped_limit(undamped: f64, beta: f64) -> f64 {
+    let zeta = beta / undamped;
+    undamped * ((1.0 + zeta * zeta).sqrt() - zeta)
+}
