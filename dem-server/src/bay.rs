@@ -9,8 +9,10 @@
 //!    and moved vertically so that its top under the sleeper is the deposition's `gap` below the base;
 //! 2. the crib and shoulder, in lifts: stones rained onto the bed around the sleeper's surface (held fixed)
 //!    up to `overfill` × the sleeper's height and settled against it at the deposition's masses and
-//!    friction, lift after lift until the surface reaches the sleeper's top (a loose rained heap settles to
-//!    about two thirds of its height), then the masses restored and the bay levelled at the sleeper's top;
+//!    friction, lift after lift until the surface reaches the sleeper's top, within a quarter of the smallest
+//!    stone size (a loose rained heap settles to about two thirds of its height; each lift settles for half
+//!    the deposition's duration, the last for all of it), then the masses restored and the bay levelled at
+//!    the sleeper's top;
 //! 3. the temporary walls that held the shoulder slopes while the stones settled at the deposition's low
 //!    friction are taken away, and the bay relaxes at the real masses and friction: the slopes stand free.
 //!
@@ -249,8 +251,9 @@ fn bay_walls(
 }
 
 /// Lifts of crib and shoulder ballast rained and settled at most: each lift's rain fills the free space up
-/// to `overfill` × the sleeper's height, and four filled the quick bay.
-const MAX_LIFTS: usize = 5;
+/// to `overfill` × the sleeper's height, and five filled the quick bay (a lift holds about two thirds of
+/// the one before, so the count grows slowly with the bay).
+const MAX_LIFTS: usize = 8;
 
 /// Median height (m, world z) of the ballast's surface over the crib beside the sleeper and the shoulders'
 /// level tops beyond its ends: the horizontal extent is cut into square columns of side 2·`r` (m, about a
@@ -502,6 +505,21 @@ impl Bay<'_> {
             ));
         }
         let conditions = Conditions::set(scene, &settling);
+        // A lift is rained onto the one before after half the settling time, once its stones have landed (the
+        // heap's kinetic energy peaks at about a quarter of it): the heap goes on compacting under the next
+        // lift, and the last lift settles for the whole time. Settling every lift for the whole time (its
+        // fastest stones never fall below the rest speed at the deposition's low friction) made the same
+        // number of stones in 2.3x the time on the quick bay.
+        let lift = DepositionConfig {
+            duration: 0.5 * settling.duration,
+            ..settling.clone()
+        };
+        // Full once the surface is within a quarter of the smallest stone size of the top: the surface is a
+        // median of stones' highest vertices, which scatter by a stone's size, and the bay is levelled at the
+        // top after the last lift. On the B70 quarter bay a lift sank to 1.6 mm below the top, and the lift
+        // that followed took 4.5 of the deposition's 27 minutes.
+        let d_min = spec.grading.points.first().map_or(0.0, |p| p.0);
+        let full = sleeper.hi.z - 0.25 * d_min;
         let mut lifts = 0;
         // Stones from this index on are at their real masses (the lower bed too, before the first lift): the
         // step is the lightest stone's.
@@ -531,9 +549,15 @@ impl Bay<'_> {
             }
             scale_masses(scene, real_from, settling.density_scale);
             real_from = scene.bodies.len();
-            steps += deposit_phase(scene, &settling, "depositing a crib and shoulder lift")?;
+            steps += deposit_phase(scene, &lift, "depositing a crib and shoulder lift")?;
             lifts += 1;
-            let surface = upper_surface(scene, &sleeper, bay, r_mean);
+            let mut surface = upper_surface(scene, &sleeper, bay, r_mean);
+            if surface >= full {
+                // Full, as far as a lift's settle shows: the rest of the settling time, ending at rest, and the
+                // surface again (it may sink below the top, and take another lift).
+                steps += deposit_phase(scene, &lift, "settling the last lift")?;
+                surface = upper_surface(scene, &sleeper, bay, r_mean);
+            }
             tracing::info!(
                 lift = lifts,
                 stones = added,
@@ -541,7 +565,7 @@ impl Bay<'_> {
                 top = sleeper.hi.z,
                 "crib and shoulder lift settled"
             );
-            if surface >= sleeper.hi.z {
+            if surface >= full {
                 break;
             }
             if lifts == MAX_LIFTS || added == 0 {

@@ -12,7 +12,7 @@ use crate::scene::Scene;
 /// Format of a cached bed file; part of the cache key. The key holds the configuration, not the code: bump this
 /// whenever the scene's serialisation, the stone generator, the packing or the settling changes what a given
 /// configuration deposits, or stale beds would be reused.
-const BED_VERSION: u32 = 5;
+const BED_VERSION: u32 = 7;
 
 /// `[dem.deposition]`: settle the stones before the run (and cache the result).
 #[derive(Debug, Clone, Deserialize)]
@@ -293,9 +293,9 @@ pub fn scale_masses(scene: &mut Scene, first: usize, s: f64) {
     }
 }
 
-/// Steps `scene` for at most `duration` (s), ending early at rest; returns the steps taken. The step is
-/// `requested` or the scene's critical step, by the shared time-step rules ([`cosim_timestep`]): a requested
-/// step above the critical one is refused.
+/// Steps `scene` for at most `duration` (s), ending early at rest (every stone slower than `cfg.rest_speed`);
+/// returns the steps taken. The step is `requested` or the scene's critical step, by the shared time-step
+/// rules ([`cosim_timestep`]): a requested step above the critical one is refused.
 fn run_phase(
     scene: &mut Scene,
     cfg: &DepositionConfig,
@@ -311,15 +311,23 @@ fn run_phase(
     };
     let steps_max = cosim_timestep::steps_in(duration, dt);
     let report_every = (steps_max / 20).max(1);
+    // Stones faster than the rest speed: one stone rolling off a slope, or a bed still flowing.
+    let moving = |scene: &Scene| {
+        let v2 = cfg.rest_speed * cfg.rest_speed;
+        scene
+            .bodies
+            .iter()
+            .filter(|b| b.vel.norm_squared() >= v2)
+            .count()
+    };
     let mut steps = 0;
     while steps < steps_max {
         scene.step(dt);
         steps += 1;
         // Checking the speeds costs one pass over the bodies; every 100 steps is plenty. Stones rained in
         // touching start at rest: only a bed that has had time to settle counts.
-        if (steps % 100 == 0 && steps as f64 * dt >= 0.1 * duration)
-            && max_speed(scene) < cfg.rest_speed
-        {
+        if (steps % 100 == 0 && steps as f64 * dt >= 0.1 * duration) && moving(scene) == 0 {
+            tracing::info!(time = steps as f64 * dt, "{what}: at rest");
             break;
         }
         if steps % report_every == 0 {
@@ -337,6 +345,7 @@ fn run_phase(
                 of = duration,
                 max_speed,
                 fastest_at = ?at,
+                moving = moving(scene),
                 kinetic,
                 "{what}"
             );
