@@ -5,16 +5,19 @@
 //! `shoulder_slope` (horizontal per vertical).
 //!
 //! Deposition, with the sleeper (the FEM interface) in place, as track is built:
-//! 1. the lower bed: stones rained into the bay up to `overfill` × `depth`, settled, levelled at the depth,
-//!    and moved vertically so that its top under the sleeper is the deposition's `gap` below the base;
+//! 1. the lower bed: stones rained into the bay up to `overfill` × `depth`, settled at the deposition's
+//!    masses and friction, levelled at the depth, and moved vertically so that its top under the sleeper is
+//!    the deposition's `gap` below the base;
 //! 2. the crib and shoulder, in lifts: stones rained onto the bed around the sleeper's surface (held fixed)
 //!    up to `overfill` × the sleeper's height and settled against it at the deposition's masses and
 //!    friction, lift after lift until the surface reaches the sleeper's top, within a quarter of the smallest
 //!    stone size (a loose rained heap settles to about two thirds of its height; each lift settles for half
-//!    the deposition's duration, the last for all of it), then the masses restored and the bay levelled at
-//!    the sleeper's top;
+//!    the deposition's duration, the last for all of it); then the sleeper is let rest on the bay with its
+//!    weight ([`RestingSurface`]), the masses are restored and the bay is levelled at the sleeper's top;
 //! 3. the temporary walls that held the shoulder slopes while the stones settled at the deposition's low
 //!    friction are taken away, and the bay relaxes at the real masses and friction: the slopes stand free.
+//!    The whole bay is then shifted by the sleeper's rise, so that the sleeper is where the FEM has it and
+//!    the bay carries it with its weight.
 //!
 //! Frame: x along the sleeper, y across it (the modelled half is y ≥ 0), z up; lengths in m.
 
@@ -26,8 +29,9 @@ use crate::ballast::generator::{StoneSpec, random_stones};
 use crate::ballast::packing::{Accept, Heap};
 use crate::deposition::{
     Conditions, DepositionConfig, Settled, deposit_phase, level, place_under, relax, scale_masses,
-    settle, unscale,
+    unscale,
 };
+use crate::dynamics::resting::RestingSurface;
 use crate::error::{DemError, Result};
 use crate::geom::Polyhedron;
 use crate::scene::{Container, Scene};
@@ -456,13 +460,17 @@ impl Bay<'_> {
             scene.add_body(shape, p, material);
         }
         scene.margin = margin(scene)?;
-        let mut steps = settle(scene, &settling)?.steps;
+        // The whole bay settles at the deposition's masses and friction, the lifts on the lower bed as it is
+        // (restoring its masses and relaxing it before the first lift, which scales them again, took 3.2 of
+        // the B70 quarter bay's 27 minutes), and its masses are restored once at the end.
+        let conditions = Conditions::set(scene, &settling);
+        scale_masses(scene, 0, settling.density_scale);
+        let mut steps = deposit_phase(scene, &settling, "depositing the lower bed")?;
         // Level where the stones' tops reach about the nominal depth: a stone lying flat reaches about half its
         // circumscribed radius above its centroid.
         let r_mean =
             scene.shapes.iter().map(|s| s.radius).sum::<f64>() / scene.shapes.len().max(1) as f64;
         level(scene, formation + bay.depth - 0.5 * r_mean);
-        steps += relax(scene, dep, "relaxing the lower bed")?;
         let dz = place_under(scene, nodes, gap)?;
         let formation = formation + dz;
         let lower = scene.bodies.len();
@@ -504,7 +512,6 @@ impl Bay<'_> {
                 at.rotation.to_rotation_matrix().into_inner(),
             ));
         }
-        let conditions = Conditions::set(scene, &settling);
         // A lift is rained onto the one before after half the settling time, once its stones have landed (the
         // heap's kinetic energy peaks at about a quarter of it): the heap goes on compacting under the next
         // lift, and the last lift settles for the whole time. Settling every lift for the whole time (its
@@ -521,9 +528,8 @@ impl Bay<'_> {
         let d_min = spec.grading.points.first().map_or(0.0, |p| p.0);
         let full = sleeper.hi.z - 0.25 * d_min;
         let mut lifts = 0;
-        // Stones from this index on are at their real masses (the lower bed too, before the first lift): the
-        // step is the lightest stone's.
-        let mut real_from = 0;
+        // Stones from this index on are at their real masses: the step is the lightest stone's.
+        let mut real_from = scene.bodies.len();
         loop {
             let mut heap = Heap::new(box_lo, box_hi, r_max, CLEARANCE);
             for b in &scene.bodies {
@@ -578,13 +584,57 @@ impl Bay<'_> {
                 break;
             }
         }
+        // Restored to their real masses, the layers settled under `density_scale` times their weight spring
+        // back, and against the sleeper held fixed they press on it with many times its weight (the B70
+        // quarter bay: 10.9 kN upwards on a 0.70 kN quarter sleeper, which threw it up at the coupled run's
+        // first window). So from here on the sleeper rests on the bay with its real weight (its enclosed volume
+        // at the density of `fem_material`) and its mass scaled with the stones' (for the step), and the bay is
+        // shifted at the end to put the sleeper back where the FEM has it. Its weight stays the real one: at
+        // the deposition's scale and low friction the lower bed has little bearing capacity, and a sleeper
+        // resting on it with 50 times its weight sank 35 mm into the quick bay's.
+        let density = scene.materials[scene.fem_material as usize].density;
+        scene.resting = RestingSurface::new(&scene.fem, density);
+        match scene.resting.as_mut() {
+            Some(r) => {
+                r.scale_mass(settling.density_scale);
+                tracing::info!(
+                    mass = r.mass(),
+                    density,
+                    "the sleeper rests on the bay from here on"
+                );
+            }
+            None => tracing::warn!(
+                "the FEM interface does not enclose the sleeper (it lacks faces that are not vertical, its top \
+                 say): the sleeper stays fixed, and the bay may press on it with more than its weight"
+            ),
+        }
         steps += unscale(scene, &settling)?;
         conditions.restore(scene);
-        level(scene, sleeper.hi.z);
+        let rise = scene.resting.as_ref().map_or(0.0, |r| r.rise());
+        level(scene, sleeper.hi.z + rise);
 
         // 3. The slopes stand free; the bay relaxes at the real masses and friction.
         scene.remove_walls(slopes);
         steps += relax(scene, dep, "relaxing the bay")?;
+        // The stones' force on the sleeper at the end: its weight when it rests (the rest of the force on it
+        // is the relaxation's last motion), else what the bay presses on it with.
+        let force: Vector3<f64> = scene.fem.nodal_forces.iter().sum();
+        let mut formation = formation;
+        if let Some(r) = scene.resting.take() {
+            let (mass, speed) = (r.mass(), r.velocity());
+            let rise = r.release(&mut scene.fem);
+            scene.translate(Vector3::new(0.0, 0.0, -rise));
+            formation -= rise;
+            tracing::info!(
+                rise,
+                speed,
+                weight = mass * scene.gravity.norm(),
+                force = ?[force.x, force.y, force.z],
+                "the sleeper rested on the bay: the bay shifted by its rise, the sleeper back where it was placed"
+            );
+        } else {
+            tracing::info!(force = ?[force.x, force.y, force.z], "the bay's force on the sleeper held fixed");
+        }
         let upper = scene.bodies.len() - lower;
         let settled = Settled {
             steps,

@@ -329,7 +329,10 @@ impl DemConfig {
             bed.deposit(scene, nodes, triangles, &|s: &Scene| self.margin_for(s))
                 .map(|bed| bed.settled)
         })?;
-        scene.set_fem_surface(nodes, triangles)?;
+        // The FEM surface is the deposited (or cached, keyed by the same interface and prisms) bay's own, with
+        // its contacts: set anew, it would drop their shear springs, and the crib's friction on the sleeper's
+        // sides with them (the B70 quarter bay then pressed on its base with 4.6 kN at the first window
+        // instead of the 0.72 kN that carried its 0.70 kN weight).
         Ok(Some(settled))
     }
 

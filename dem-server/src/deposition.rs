@@ -12,7 +12,7 @@ use crate::scene::Scene;
 /// Format of a cached bed file; part of the cache key. The key holds the configuration, not the code: bump this
 /// whenever the scene's serialisation, the stone generator, the packing or the settling changes what a given
 /// configuration deposits, or stale beds would be reused.
-const BED_VERSION: u32 = 7;
+const BED_VERSION: u32 = 8;
 
 /// `[dem.deposition]`: settle the stones before the run (and cache the result).
 #[derive(Debug, Clone, Deserialize)]
@@ -281,10 +281,16 @@ pub fn unscale(scene: &mut Scene, cfg: &DepositionConfig) -> Result<u64> {
 }
 
 /// Multiplies the mass and inertia of every free stone from index `first` on by `s`, keeping its velocities
-/// (and so scaling its angular momentum).
+/// (and so scaling its angular momentum); from the first stone on (`first` = 0), the resting FEM surface's
+/// mass too.
 pub fn scale_masses(scene: &mut Scene, first: usize, s: f64) {
     if s == 1.0 {
         return;
+    }
+    if first == 0
+        && let Some(r) = scene.resting.as_mut()
+    {
+        r.scale_mass(s);
     }
     for b in scene.bodies.iter_mut().skip(first) {
         b.mass *= s;
@@ -460,16 +466,7 @@ pub fn place_under(scene: &mut Scene, nodes: &[[f64; 3]], gap: f64) -> Result<f6
         )));
     }
     let dz = lo[2] - gap - top;
-    for b in &mut scene.bodies {
-        b.pos.z += dz;
-    }
-    for w in &mut scene.walls {
-        w.point.z += dz;
-    }
-    if let Some(c) = &mut scene.container {
-        c.lo.z += dz;
-        c.hi.z += dz;
-    }
+    scene.translate(nalgebra::Vector3::new(0.0, 0.0, dz));
     scene.rebuild_pairs();
     Ok(dz)
 }

@@ -11,6 +11,7 @@ use crate::contact::geometry::Scratch;
 use crate::contact::law::twist_stiffness;
 use crate::contact::material::{Material, PairMaterial, combine};
 use crate::dynamics::integrator::advance;
+use crate::dynamics::resting::RestingSurface;
 use crate::dynamics::{Body, Motion};
 use crate::error::{DemError, Result};
 use crate::fem_surface::{DEFAULT_THICKNESS_FACTOR, FemSurface};
@@ -74,6 +75,10 @@ pub struct Scene {
     /// The pairs of each body, derived from `pairs` (not state).
     #[serde(skip)]
     incidence: Incidence,
+    /// The FEM surface resting on the stones while a bay is deposited around it (advanced with them at every
+    /// step); `None` when the FEM surface moves only as it is told.
+    #[serde(skip)]
+    pub resting: Option<RestingSurface>,
 }
 
 /// The pairs incident to each body, in pair order (compressed rows): each body's contact force is summed
@@ -178,6 +183,7 @@ impl Scene {
             rebuilds: 0,
             rots: Vec::new(),
             incidence: Incidence::default(),
+            resting: None,
         };
         s.update_pair_materials();
         Ok(s)
@@ -527,8 +533,23 @@ impl Scene {
                 (*f, *t) = incidence.load(pairs, i, b.pos);
                 advance(b, *f, *t, g, lambda, dt);
             });
+        if let Some(r) = self.resting.as_mut() {
+            r.advance(&mut self.fem, g, lambda, dt);
+        }
         self.time += dt;
         self.step_count += 1;
+    }
+
+    /// Moves the stones, the walls and the container by `d` (m, world frame), FEM surface excepted: a rigid
+    /// shift of the whole bed, under which every contact (and its history) is unchanged.
+    pub fn translate(&mut self, d: Vector3<f64>) {
+        self.bodies.iter_mut().for_each(|b| b.pos += d);
+        self.walls.iter_mut().for_each(|w| w.point += d);
+        if let Some(c) = self.container.as_mut() {
+            c.lo += d;
+            c.hi += d;
+        }
+        self.built = false;
     }
 
     /// Monitors of the current state.

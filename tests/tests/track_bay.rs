@@ -79,6 +79,7 @@ fn assert_bay_filled(line: &str) {
 }
 
 /// On one run of the quick bay:
+/// - (f) during laying the ballast carries the section with its weight (see below);
 /// - (b) no stone leaves the bay's container at any step;
 /// - (d) after laying, the crib presses on the sleeper's side and the shoulders on its two ends: in
 ///   the hold (0.075-0.1 s) the side's contact force points into the sleeper (-y) with more than
@@ -112,6 +113,17 @@ fn quick_track_bay_holds_the_sleeper_with_crib_and_shoulders() {
         "no bay in the DEM's log"
     );
     let time = csv_column(&csv, "time");
+    // (f) The bay is handed over carrying the section with its weight, as a sleeper laid on a bed: during
+    // laying (0.01-0.03 s, after the first windows in which the FEM section, undeformed at t = 0,
+    // settles elastically under its weight) the ballast's reaction balances the weight within 5 %, the
+    // bound of (a). Held fixed while the bay was deposited, the section was pressed up with 3 times its
+    // weight (627 N against 212 N: the layers settled density-scaled springing back) and thrown off.
+    let laid = window_mean(&time, &csv_column(&csv, "dem.fem_fz"), 0.01, 0.03);
+    println!("laying: reaction {laid:.1} N, weight {WEIGHT:.1} N");
+    assert!(
+        ((laid - WEIGHT) / WEIGHT).abs() < 0.05,
+        "[0.01, 0.03] s: reaction {laid:.1} N on the section laid under its weight {WEIGHT:.1} N"
+    );
     let (a, b) = (0.075, 0.1);
     let mean = |name: &str| window_mean(&time, &csv_column(&csv, name), a, b);
     let (side, left, right) = (

@@ -26,6 +26,25 @@ fn qdot(q: &Quaternion<f64>, wb: &Vector3<f64>) -> Quaternion<f64> {
     q * Quaternion::new(0.0, wb.x, wb.y, wb.z) * 0.5
 }
 
+/// Advances a translation by dt (the first line of the scheme above): position `pos` (m) at t to t+dt and
+/// velocity `vel` (m/s) at t−dt/2 to t+dt/2, under force `f` (N) on mass `mass` (kg), gravity `g` (m/s²) and
+/// Cundall damping λ.
+#[inline]
+pub fn translate(
+    pos: &mut Vector3<f64>,
+    vel: &mut Vector3<f64>,
+    f: Vector3<f64>,
+    mass: f64,
+    g: Vector3<f64>,
+    lambda: f64,
+    dt: f64,
+) {
+    let acc = f / mass + g;
+    let acc = damp(acc, *vel + 0.5 * dt * acc, lambda);
+    *vel += dt * acc;
+    *pos += dt * *vel;
+}
+
 /// Advances one body by dt under force `f` and torque `t` (world), gravity `g`, damping λ.
 pub fn advance(
     b: &mut Body,
@@ -54,10 +73,7 @@ pub fn advance(
         }
         Motion::Free => {}
     }
-    let acc = f / b.mass + g;
-    let acc = damp(acc, b.vel + 0.5 * dt * acc, lambda);
-    b.vel += dt * acc;
-    b.pos += dt * b.vel;
+    translate(&mut b.pos, &mut b.vel, f, b.mass, g, lambda, dt);
 
     let t = damp(t, b.angvel, lambda);
     let q = *b.ori.quaternion();

@@ -2,5 +2,6 @@
 
 pub mod body;
 pub mod integrator;
+pub mod resting;
 
 pub use body::{Body, Motion};
