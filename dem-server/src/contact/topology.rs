@@ -221,7 +221,7 @@ impl Topology {
     ) -> bool {
         let margin = MARGIN_REL * a.radius;
         let dist_a = |f: usize, x: &Vector3<f64>| a.normals[f].dot(x) - a.offsets[f];
-        placed.clear();
+        placed.clear(b);
         p.verts.clear();
         for f in self.features() {
             let x = match f {
@@ -307,42 +307,55 @@ impl Topology {
 }
 
 /// B's planes and vertices placed in A's frame during one rebuild, each computed once: the crossings of a
-/// contact share their faces and end points.
+/// contact share their faces and end points. Slots indexed by B's face or vertex, valid when their stamp is
+/// the rebuild's (a linear search over the ones placed so far took a fifth of the rebuild on the B70 bay).
 #[derive(Default, Clone, Debug)]
 pub struct Placed {
-    /// (B's face, unit normal, offset from A's centre).
+    /// The current rebuild's stamp (never 0, the stamp of a slot never written).
+    stamp: u32,
+    /// Per B face: (stamp, unit normal, offset from A's centre).
     planes: Vec<(u32, Vector3<f64>, f64)>,
-    /// (B's vertex, position).
+    /// Per B vertex: (stamp, position).
     points: Vec<(u32, Vector3<f64>)>,
 }
 
 impl Placed {
-    fn clear(&mut self) {
-        self.planes.clear();
-        self.points.clear();
+    /// Forgets what was placed, with room for B's faces and vertices.
+    fn clear(&mut self, b: &Polyhedron) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.planes.iter_mut().for_each(|e| e.0 = 0);
+            self.points.iter_mut().for_each(|e| e.0 = 0);
+            self.stamp = 1;
+        }
+        if self.planes.len() < b.normals.len() {
+            self.planes
+                .resize(b.normals.len(), (0, Vector3::zeros(), 0.0));
+        }
+        if self.points.len() < b.vertices.len() {
+            self.points.resize(b.vertices.len(), (0, Vector3::zeros()));
+        }
     }
 
     /// B's face k as the plane n·x = d of A's frame.
     #[inline(always)]
     fn plane(&mut self, b: &Polyhedron, rel: &Relative, k: u32) -> (Vector3<f64>, f64) {
-        if let Some(e) = self.planes.iter().find(|e| e.0 == k) {
-            return (e.1, e.2);
+        let e = &mut self.planes[k as usize];
+        if e.0 != self.stamp {
+            let (nb, db) = (b.normals[k as usize], b.offsets[k as usize]);
+            *e = (self.stamp, rel.r_ab * nb, db + nb.dot(&rel.rel_b));
         }
-        let (nb, db) = (b.normals[k as usize], b.offsets[k as usize]);
-        let (n, d) = (rel.r_ab * nb, db + nb.dot(&rel.rel_b));
-        self.planes.push((k, n, d));
-        (n, d)
+        (e.1, e.2)
     }
 
     /// B's vertex j in A's frame.
     #[inline(always)]
     fn point(&mut self, b: &Polyhedron, rel: &Relative, j: u32) -> Vector3<f64> {
-        if let Some(e) = self.points.iter().find(|e| e.0 == j) {
-            return e.1;
+        let e = &mut self.points[j as usize];
+        if e.0 != self.stamp {
+            *e = (self.stamp, rel.r_ab * b.vertices[j as usize] + rel.rel_l);
         }
-        let x = rel.r_ab * b.vertices[j as usize] + rel.rel_l;
-        self.points.push((j, x));
-        x
+        e.1
     }
 }
 
