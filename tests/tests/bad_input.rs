@@ -432,3 +432,52 @@ fn bad_report_tables_name_the_key() {
         assert!(stderr.contains(key), "stderr lacks {key:?}:\n{stderr}");
     }
 }
+
+/// Every shipped scenario that runs the built-in participants passes `orchestrator check` as shipped
+/// (with the scenario folder's other files beside it): a scenario a user is pointed to must not fail on
+/// its own keys. The plug-in scenarios (a `command`) need their venvs and are checked by their own tests.
+#[test]
+fn every_shipped_scenario_passes_check() {
+    let dir = std::path::PathBuf::from(repo_path("scenarios"));
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("read scenarios/")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let others: Vec<(&str, String)> = ["drop-on-block-block.msh", "drop-on-block-stone.json"]
+        .into_iter()
+        .map(|n| (n, shipped_scenario(n)))
+        .collect();
+    let mut checked = 0;
+    for name in names.iter().filter(|n| n.ends_with(".toml")) {
+        let text = shipped_scenario(name);
+        if text.contains("command = [") {
+            continue;
+        }
+        let (code, _, stderr) = check_with_files(&text, &others);
+        assert_eq!(code, Some(0), "{name}: {stderr}");
+        checked += 1;
+    }
+    assert!(checked >= 6, "only {checked} scenarios checked");
+}
+
+/// More FEM monitors than a status carries are refused at check (not only when the run sets up),
+/// naming `fem.output` and the count.
+#[test]
+fn too_many_fem_monitors_are_refused_at_check() {
+    let push = shipped_scenario("lateral-push.toml");
+    let from = "\"top\", \"rail_seat_left\"], contact_components";
+    assert!(push.contains(from), "lateral-push.toml lacks {from:?}");
+    let text = push.replacen(
+        from,
+        "\"top\", \"rail_seat_left\", \"rail_seat_right\"], contact_components",
+        1,
+    );
+    let (code, _, stderr) = check_with_files(&text, &[]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("fem.output: 17 monitors") && stderr.contains("at most 16"),
+        "{stderr}"
+    );
+}

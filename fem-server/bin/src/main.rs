@@ -153,6 +153,7 @@ fn participant(args: &protocol::participant::cli::ParticipantArgs) -> anyhow::Re
             let cfg = scenario.fem().map_err(file)?;
             let model = fem::Model::from_config(cfg, &scenario.base_dir).map_err(file)?;
             let interface = fem::Interface::new(model.mesh(), &cfg.interface).map_err(file)?;
+            participant::monitors(&cfg.output).map_err(file)?;
             eprintln!(
                 "{}: [fem] ok: {} nodes, {} tets, {} interface nodes, critical dt {:e} s",
                 config.display(),

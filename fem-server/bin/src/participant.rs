@@ -111,19 +111,7 @@ impl FemSolver for FemParticipant {
             .map(|name| iface.surface_shares(model.mesh(), name))
             .collect::<Result<Vec<_>, _>>()
             .map_err(file)?;
-        let contact_components = component_indices(
-            &cfg.output.contact_components,
-            "fem.output.contact_components",
-        )
-        .map_err(file)?;
-        let names = monitor_names(&cfg.output, &contact_components);
-        if names.len() > MAX_MONITORS {
-            return Err(file(FemError::Config(format!(
-                "fem.output: {} monitors ({}), at most {MAX_MONITORS}: monitor fewer sets, surfaces or contact_components",
-                names.len(),
-                names.join(", ")
-            ))));
-        }
+        let (names, contact_components) = monitors(&cfg.output).map_err(file)?;
         let n = iface.len();
         let setup = FemSetup {
             nodes: iface.coords,
@@ -266,6 +254,22 @@ impl Running for RunningFem {
 /// chosen components of each `contact_force` surface's part of the coupling force (setup refuses
 /// more than [`MAX_MONITORS`]). Reactions are not monitored every step (each costs a force
 /// assembly); they are in `fem_history.csv` on the output steps.
+/// The monitor names `[fem.output]` asks for, and the indices of its `contact_components`; an error
+/// when they are more than a Done status carries ([`MAX_MONITORS`]). Checked at `--check` as at setup.
+pub fn monitors(cfg: &OutputConfig) -> Result<(Vec<String>, Vec<usize>), FemError> {
+    let contact_components =
+        component_indices(&cfg.contact_components, "fem.output.contact_components")?;
+    let names = monitor_names(cfg, &contact_components);
+    if names.len() > MAX_MONITORS {
+        return Err(FemError::Config(format!(
+            "fem.output: {} monitors ({}), at most {MAX_MONITORS}: monitor fewer sets, surfaces or contact_components",
+            names.len(),
+            names.join(", ")
+        )));
+    }
+    Ok((names, contact_components))
+}
+
 fn monitor_names(cfg: &OutputConfig, contact_components: &[usize]) -> Vec<String> {
     let mut names: Vec<String> = cfg
         .displacement
