@@ -308,7 +308,7 @@ impl Topology {
 
 /// B's planes and vertices placed in A's frame during one rebuild, each computed once: the crossings of a
 /// contact share their faces and end points. Slots indexed by B's face or vertex, valid when their stamp is
-/// the rebuild's (a linear search over the ones placed so far took a fifth of the rebuild on the B70 bay).
+/// the rebuild's (a linear search over the ones placed so far took a sixth of the rebuild on the B70 bay).
 #[derive(Default, Clone, Debug)]
 pub struct Placed {
     /// The current rebuild's stamp (never 0, the stamp of a slot never written).
