@@ -249,11 +249,6 @@ impl Running for RunningFem {
     }
 }
 
-/// Monitor names: mean displacement of each chosen set, total external load (prescribed loads,
-/// gravity and coupling forces), kinetic energy, applied load (the prescribed loads alone), the
-/// chosen components of each `contact_force` surface's part of the coupling force (setup refuses
-/// more than [`MAX_MONITORS`]). Reactions are not monitored every step (each costs a force
-/// assembly); they are in `fem_history.csv` on the output steps.
 /// The monitor names `[fem.output]` asks for, and the indices of its `contact_components`; an error
 /// when they are more than a Done status carries ([`MAX_MONITORS`]). Checked at `--check` as at setup.
 pub fn monitors(cfg: &OutputConfig) -> Result<(Vec<String>, Vec<usize>), FemError> {
@@ -270,6 +265,11 @@ pub fn monitors(cfg: &OutputConfig) -> Result<(Vec<String>, Vec<usize>), FemErro
     Ok((names, contact_components))
 }
 
+/// Monitor names: mean displacement of each chosen set, total external load (prescribed loads,
+/// gravity and coupling forces), kinetic energy, applied load (the prescribed loads alone), the
+/// chosen components of each `contact_force` surface's part of the coupling force ([`monitors`]
+/// refuses more than [`MAX_MONITORS`]). Reactions are not monitored every step (each costs a force
+/// assembly); they are in `fem_history.csv` on the output steps.
 fn monitor_names(cfg: &OutputConfig, contact_components: &[usize]) -> Vec<String> {
     let mut names: Vec<String> = cfg
         .displacement
