@@ -445,10 +445,7 @@ fn every_shipped_scenario_passes_check() {
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    let others: Vec<(&str, String)> = ["drop-on-block-block.msh", "drop-on-block-stone.json"]
-        .into_iter()
-        .map(|n| (n, shipped_scenario(n)))
-        .collect();
+    let others = shipped_files();
     let mut checked = 0;
     for name in names.iter().filter(|n| n.ends_with(".toml")) {
         let text = shipped_scenario(name);
