@@ -1,5 +1,6 @@
 //! Coupling overhead on the ballast–sleeper problems (`scenarios/ballast-sleeper-quick.toml`, ~230
-//! stones, and the main job `scenarios/ballast-sleeper.toml`, ~1060 stones): the wall time of one
+//! stones, and `tests/benches/ballast-sleeper-thin-bed.toml`, the main job before the track bay, ~1060
+//! stones): the wall time of one
 //! coupled step — two participant processes (`dem-server`, `fem-server`) driven through shared
 //! memory by this process playing the orchestrator — against the DEM step and the FEM step of the
 //! same problem computed in one process by the `dem` and `fem` libraries.
@@ -69,7 +70,10 @@ fn overhead(c: &mut Criterion) {
             "quick_ballast_sleeper",
             "scenarios/ballast-sleeper-quick.toml",
         ),
-        ("main_ballast_sleeper", "scenarios/ballast-sleeper.toml"),
+        (
+            "main_ballast_sleeper",
+            "tests/benches/ballast-sleeper-thin-bed.toml",
+        ),
     ] {
         report.push(problem(c, group, &repo(file)));
     }
