@@ -1,9 +1,9 @@
 //! Coupling overhead on the ballast–sleeper problems (`scenarios/ballast-sleeper-quick.toml`, ~230
 //! stones, and `tests/benches/ballast-sleeper-thin-bed.toml`, the main job before the track bay, ~1060
-//! stones): the wall time of one
-//! coupled step — two participant processes (`dem-server`, `fem-server`) driven through shared
-//! memory by this process playing the orchestrator — against the DEM step and the FEM step of the
-//! same problem computed in one process by the `dem` and `fem` libraries.
+//! stones): the wall time of one coupled step — two participant processes (`dem-server`,
+//! `fem-server`) driven through shared memory by this process playing the orchestrator — against
+//! the DEM step and the FEM step of the same problem computed in one process by the `dem` and `fem`
+//! libraries.
 //!
 //! - `standalone/dem`, `standalone/fem`: the same serial coupling computed in this process, with
 //!   no protocol: DEM step n with the sleeper at x_n, its forces handed to the FEM, FEM step n,
@@ -71,7 +71,7 @@ fn overhead(c: &mut Criterion) {
             "scenarios/ballast-sleeper-quick.toml",
         ),
         (
-            "main_ballast_sleeper",
+            "thin_bed_ballast_sleeper",
             "tests/benches/ballast-sleeper-thin-bed.toml",
         ),
     ] {
