@@ -178,14 +178,13 @@ fn execute(
         checkpoint_period: how.checkpoint_period,
     };
     let summary = session::run(sc, &opts)?;
-    let rate = summary.steps as f64 / summary.wall.as_secs_f64().max(1e-9);
     println!(
         "finished {} steps of {:e} s ({:e} s simulated) in {:.2} s wall, {:.1} steps/s; outputs in {}",
         summary.steps,
         summary.dt,
         summary.simulated,
         summary.wall.as_secs_f64(),
-        rate,
+        summary.steps_per_second,
         out.display()
     );
     for line in &summary.report {

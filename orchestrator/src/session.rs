@@ -38,6 +38,8 @@ pub struct Summary {
     pub dt: f64,
     pub simulated: f64,
     pub wall: Duration,
+    /// Steps per wall-clock second of this session ([`Totals::steps_per_second`]).
+    pub steps_per_second: f64,
     /// Lines of the derived report (cycles), as added to summary.txt.
     pub report: Vec<String>,
 }
@@ -145,6 +147,7 @@ fn write_reports(
         dt: t.dt,
         simulated: t.simulated(),
         wall: t.wall,
+        steps_per_second: t.steps_per_second(),
         report,
     })
 }
@@ -313,6 +316,7 @@ fn drive(
     handshake::stop(coord, procs, setup_timeout)?;
     Ok(Totals {
         steps: done,
+        first,
         dt,
         substeps: window.substeps,
         wall: start.elapsed(),

@@ -14,11 +14,13 @@ pub const FILE: &str = "summary.txt";
 pub struct Totals {
     /// Completed steps (counted from 0, also for a resumed run).
     pub steps: u64,
+    /// The step this session's loop began at: 0, or the checkpoint's for a resumed run.
+    pub first: u64,
     /// The time step, the coupling window (s).
     pub dt: f64,
     /// Sub-steps of the DEM and the FEM per window (`[1, 1]` without sub-cycling).
     pub substeps: [u32; 2],
-    /// Wall-clock time of the step loop and the stop.
+    /// Wall-clock time of this session's step loop and stop (a resumed run's: since the resume).
     pub wall: Duration,
     /// Whether a Ctrl-C or SIGTERM ended the steps early.
     pub interrupted: bool,
@@ -28,6 +30,12 @@ impl Totals {
     /// Simulated time (s): `steps`·dt.
     pub fn simulated(&self) -> f64 {
         self.steps as f64 * self.dt
+    }
+
+    /// Steps per wall-clock second of this session: the steps after `first` over `wall`, so that a
+    /// resumed run's rate counts only the steps it ran.
+    pub fn steps_per_second(&self) -> f64 {
+        self.steps.saturating_sub(self.first) as f64 / self.wall.as_secs_f64().max(1e-9)
     }
 }
 
@@ -39,9 +47,12 @@ pub fn text(t: &Totals, report: &[String]) -> String {
         t.dt,
         t.simulated(),
         t.wall.as_secs_f64(),
-        t.steps as f64 / t.wall.as_secs_f64().max(1e-9),
+        t.steps_per_second(),
         t.interrupted,
     );
+    if t.first > 0 {
+        text.push_str(&format!("resumed_at_step = {}\n", t.first));
+    }
     if t.substeps != [1, 1] {
         text.push_str(&format!(
             "dem_substeps = {}\nfem_substeps = {}\n",
@@ -69,6 +80,7 @@ mod tests {
     fn totals_then_report_lines() {
         let t = Totals {
             steps: 40,
+            first: 0,
             dt: 1e-3,
             substeps: [1, 1],
             wall: Duration::from_millis(2500),
@@ -82,6 +94,7 @@ mod tests {
             text(&t, &report),
             "steps = 40\ndt = 1e-3\nsimulated_time = 4e-2\nwall_time_s = 2.500\nsteps_per_second = 16.0\ninterrupted = false\ncycles_completed = 2\nfinal.\"fem.u\" = -1e-3\n"
         );
+        let t0 = t;
         let t = Totals {
             steps: 0,
             wall: Duration::ZERO,
@@ -91,6 +104,12 @@ mod tests {
         assert_eq!(
             text(&t, &[]),
             "steps = 0\ndt = 1e-3\nsimulated_time = 0e0\nwall_time_s = 0.000\nsteps_per_second = 0.0\ninterrupted = true\n"
+        );
+        // A run resumed at step 30 that ran its last 10 steps in 2.5 s: 4 steps/s, not 16.
+        let t = Totals { first: 30, ..t0 };
+        assert_eq!(
+            text(&t, &[]),
+            "steps = 40\ndt = 1e-3\nsimulated_time = 4e-2\nwall_time_s = 2.500\nsteps_per_second = 4.0\ninterrupted = false\nresumed_at_step = 30\n"
         );
     }
 }
